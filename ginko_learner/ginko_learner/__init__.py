@@ -1,0 +1,1 @@
+"""GINKO's induction component."""

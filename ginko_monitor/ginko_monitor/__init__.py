@@ -1,0 +1,1 @@
+"""Simple and reactive plan monitors, and the random-wander explorer."""

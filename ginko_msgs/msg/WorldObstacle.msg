@@ -1,0 +1,3 @@
+# A rectangular obstacle of the simulated world.
+string name
+Box box

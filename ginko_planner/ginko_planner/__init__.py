@@ -1,0 +1,1 @@
+"""Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server."""
