@@ -3,7 +3,7 @@
 <package format="3">
   <name>ginko_learner</name>
   <version>0.1.0</version>
-  <description>GINKO's induction component (GINKO).</description>
+  <description>Induction component of GINKO: qualitative behaviours, PLS induction and the region memory of characteristic regions.</description>
   <maintainer email="ginko@example.com">GINKO developers</maintainer>
   <license>Apache-2.0</license>
 

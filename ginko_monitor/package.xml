@@ -3,7 +3,7 @@
 <package format="3">
   <name>ginko_monitor</name>
   <version>0.1.0</version>
-  <description>Simple and reactive plan monitors, and the random-wander explorer (GINKO).</description>
+  <description>Simple and reactive plan monitors and the random-wander explorer of GINKO.</description>
   <maintainer email="ginko@example.com">GINKO developers</maintainer>
   <license>Apache-2.0</license>
 

@@ -1,4 +1,4 @@
-"""Simple and reactive plan monitors, and the random-wander explorer."""
+"""Simple and reactive plan monitors and the random-wander explorer of GINKO."""
 from setuptools import find_packages, setup
 
 package_name = 'ginko_monitor'
@@ -15,7 +15,7 @@ setup(
     zip_safe=True,
     maintainer='GINKO developers',
     maintainer_email='ginko@example.com',
-    description='Simple and reactive plan monitors, and the random-wander explorer.',
+    description='Simple and reactive plan monitors and the random-wander explorer of GINKO.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -3,7 +3,7 @@
 <package format="3">
   <name>ginko_planner</name>
   <version>0.1.0</version>
-  <description>Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server (GINKO).</description>
+  <description>Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server of GINKO.</description>
   <maintainer email="ginko@example.com">GINKO developers</maintainer>
   <license>Apache-2.0</license>
 

@@ -1,4 +1,4 @@
-"""Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server."""
+"""Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server of GINKO."""
 from setuptools import find_packages, setup
 
 package_name = 'ginko_planner'
@@ -15,7 +15,7 @@ setup(
     zip_safe=True,
     maintainer='GINKO developers',
     maintainer_email='ginko@example.com',
-    description='Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server.',
+    description='Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server of GINKO.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

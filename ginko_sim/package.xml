@@ -3,7 +3,7 @@
 <package format="3">
   <name>ginko_sim</name>
   <version>0.1.0</version>
-  <description>Simulated 2-DOF robot and sensors on pymunk, publishing GINKO configurations (GINKO).</description>
+  <description>Simulated 2-DOF robot and sensors on pymunk, publishing GINKO configurations.</description>
   <maintainer email="ginko@example.com">GINKO developers</maintainer>
   <license>Apache-2.0</license>
 

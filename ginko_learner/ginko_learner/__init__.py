@@ -1,1 +1,1 @@
-"""GINKO's induction component."""
+"""Induction component of GINKO: qualitative behaviours, PLS induction and the region memory of characteristic regions."""

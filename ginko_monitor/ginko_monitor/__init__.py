@@ -1,1 +1,1 @@
-"""Simple and reactive plan monitors, and the random-wander explorer."""
+"""Simple and reactive plan monitors and the random-wander explorer of GINKO."""

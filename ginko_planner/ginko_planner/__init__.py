@@ -1,1 +1,1 @@
-"""Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server."""
+"""Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server of GINKO."""

@@ -1,0 +1,54 @@
+"""The commands of scripts/ginko. Each command is a module here with `add_arguments(parser)` and
+`run(args) -> int`; add one by adding a module and a line to COMMANDS."""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# name -> (module, one-line help). Modules are imported only when their command runs, so a
+# command starts fast and `scripts/ginko --help` works before the project is set up.
+COMMANDS: dict[str, tuple[str, str]] = {
+    'setup': ('setup_cmd', 'set the project up (.venv, ROS 2 Jazzy wheels, colcon build); '
+              'idempotent'),
+    'test': ('test_cmd', 'run the whole test suite with pytest (extra arguments go to pytest)'),
+    'env': ('env_cmd', 'print shell lines to eval for the same environment: '
+            'eval "$(scripts/ginko env)"'),
+}
+
+
+class CommandError(Exception):
+    """A user error in a command: printed as one line, exit code 2."""
+
+
+def usage() -> str:
+    width = max(len(n) for n in COMMANDS)
+    lines = ['usage: scripts/ginko <command> [args]', '',
+             'GINKO: learning conditional effects of actions, and planning with them, on ROS 2.',
+             '', 'commands:']
+    lines += [f'  {name:<{width}}  {text}' for name, (_, text) in COMMANDS.items()]
+    lines += ['', 'scripts/ginko <command> --help tells more.']
+    return '\n'.join(lines)
+
+
+def dispatch(argv: list[str]) -> int:
+    if not argv or argv[0] in ('help', '-h', '--help'):
+        print(usage())
+        return 0
+    name, rest = argv[0], argv[1:]
+    if name not in COMMANDS:
+        print(f'ginko: unknown command {name!r}\n\n{usage()}', file=sys.stderr)
+        return 2
+    module = importlib.import_module(f'ginko_cli.{COMMANDS[name][0]}')
+    if getattr(module, 'PASSTHROUGH', False):
+        return module.run(rest)
+    parser = argparse.ArgumentParser(prog=f'scripts/ginko {name}', description=COMMANDS[name][1])
+    module.add_arguments(parser)
+    args = parser.parse_args(rest)
+    try:
+        return module.run(args)
+    except CommandError as err:
+        print(f'ginko {name}: {err}', file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
