@@ -18,6 +18,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MonitorEvent.msg"
   "msg/AssistanceRequest.msg"
   "msg/WorldObstacle.msg"
+  "msg/ActivePlan.msg"
+  "msg/LearnerStatus.msg"
   "srv/Plan.srv"
   "srv/Classify.srv"
   "srv/GetModel.srv"

@@ -14,6 +14,10 @@ COMMANDS: dict[str, tuple[str, str]] = {
     'test': ('test_cmd', 'run the whole test suite with pytest (extra arguments go to pytest)'),
     'env': ('env_cmd', 'print shell lines to eval for the same environment: '
             'eval "$(scripts/ginko env)"'),
+    'up': ('up_cmd', 'start the node graph on a private domain and supervise it until Ctrl-C'),
+    'run': ('run_cmd', 'the main job: up, wander (the paper\'s experiment), navigate, summarise'),
+    'plan': ('plan_cmd', 'ask /ginko/plan of a running graph for a plan (no ROS install needed)'),
+    'navigate': ('navigate_cmd', 'send a /ginko/navigate goal to a running graph and follow it'),
 }
 
 

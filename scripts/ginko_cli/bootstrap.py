@@ -22,7 +22,7 @@ INSTALL = ROOT / 'install'
 BUILD = ROOT / 'build'
 SCRIPTS = ROOT / 'scripts'
 PACKAGES = ('ginko_msgs', 'ginko_sim', 'ginko_learner', 'ginko_planner', 'ginko_monitor',
-            'ginko_bag')
+            'ginko_bag', 'ginko_commander')
 DEPS_STAMP = VENV / '.ginko-deps.sha256'
 BUILD_STAMP = INSTALL / '.ginko-build.sha256'
 SETUP_LOG = ROOT / 'log' / 'ginko-setup.log'

@@ -1,0 +1,380 @@
+"""GinkoSession: GINKO's node graph as separate processes on a private ROS domain.
+
+The Python orchestration the users asked for (launch is not on PyPI): it starts every node as
+its own process with one params file, waits until every service answers, restarts a node that
+dies (the learner restores its journal), and stops everything cleanly, recorder last.
+
+>>> with GinkoSession(out='runs/demo') as session:   # doctest: +SKIP
+...     print(session.domain)
+"""
+from __future__ import annotations
+
+import fcntl
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Optional, Sequence
+
+SERVICES = ('/ginko/sim/get_world', '/ginko/sim/reset', '/ginko/classify', '/ginko/get_model',
+            '/ginko/relearn', '/ginko/plan')
+ACTIONS = ('/ginko/navigate',)
+DOMAIN_LOCK_DIR = Path('/tmp/ginko-domains')
+MAX_DOMAIN = 232  # Fast DDS cannot open the ports of higher domains
+
+
+class SessionError(Exception):
+    """The graph could not be started or did not become ready; the message says why."""
+
+
+def default_params_file() -> Path:
+    """The params file shipped with ginko_commander."""
+    here = Path(__file__).resolve().parents[1] / 'params' / 'default.yaml'
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        shared = Path(get_package_share_directory('ginko_commander')) / 'params' / 'default.yaml'
+        if shared.is_file():
+            return shared
+    except (ImportError, LookupError, ValueError):
+        pass
+    return here
+
+
+@dataclass
+class NodeProcess:
+    """One node of the graph, its command line and its running process."""
+
+    name: str
+    module: str
+    parameters: dict = field(default_factory=dict)
+    process: Optional[subprocess.Popen] = None
+    restarts: int = 0
+    log: Optional[IO[str]] = None
+    started_at: float = 0.0
+
+    def alive(self) -> bool:
+        return self.process is not None and self.process.poll() is None
+
+
+def acquire_domain(preferred: Optional[int] = None) -> tuple[int, IO[str]]:
+    """A ROS domain id that no other GINKO session on this machine holds, and its lock."""
+    DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    candidates = [preferred] if preferred is not None else [
+        *range(42, MAX_DOMAIN + 1), *range(1, 42)]
+    for domain in candidates:
+        if domain is None or not 0 <= domain <= MAX_DOMAIN:
+            raise SessionError(f'ROS_DOMAIN_ID must be 0..{MAX_DOMAIN}, got {domain}')
+        lock = open(DOMAIN_LOCK_DIR / f'{domain}.lock', 'w')
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            lock.close()
+            if preferred is not None:
+                raise SessionError(f'domain {domain} is held by another GINKO session on this '
+                                   f'machine; choose another with --domain') from None
+            continue
+        return domain, lock
+    raise SessionError('every ROS domain 0..232 is held by a GINKO session on this machine')
+
+
+class GinkoSession:
+    """Starts, supervises and stops the GINKO node graph.
+
+    Args:
+        out: the run folder: logs, the learner's journal, the bag, session.json.
+        domain: ROS_DOMAIN_ID; None picks a free one (42 first).
+        world: a world name or path for the simulator.
+        params: the params YAML for every node (ROS 2 params-file format).
+        record: start the recorder (needs ginko_bag).
+        localhost_only: discover nothing beyond this machine.
+        overrides: per node name, parameters that win over the params file.
+        python: interpreter for the node processes.
+    """
+
+    def __init__(self, *, out: Path | str, domain: Optional[int] = None,
+                 world: Optional[str] = None, params: Optional[Path | str] = None,
+                 record: bool = True, localhost_only: bool = True,
+                 overrides: Optional[dict[str, dict]] = None,
+                 python: str = sys.executable, restart: bool = True,
+                 max_restarts: int = 5) -> None:
+        self.out = Path(out).resolve()
+        self.params = Path(params).resolve() if params else default_params_file()
+        if not self.params.is_file():
+            raise SessionError(f'params file {self.params} does not exist')
+        self._check_params(self.params)
+        self._preferred_domain = domain
+        self.domain: Optional[int] = None
+        self._domain_lock: Optional[IO[str]] = None
+        self.localhost_only = localhost_only
+        self.python = python
+        self.restart = restart
+        self.max_restarts = max_restarts
+        overrides = {k: dict(v) for k, v in (overrides or {}).items()}
+        if world:
+            overrides.setdefault('ginko_sim', {})['world'] = world
+        overrides.setdefault('ginko_learner', {})['run_dir'] = str(self.out)
+        self.nodes: list[NodeProcess] = [
+            NodeProcess('ginko_sim', 'ginko_sim.sim_node'),
+            NodeProcess('ginko_learner', 'ginko_learner.learner_node'),
+            NodeProcess('ginko_planner', 'ginko_planner.planner_node'),
+            NodeProcess('ginko_monitor', 'ginko_monitor.monitor_node'),
+        ]
+        self.record = record and _importable('ginko_bag.recorder_node')
+        if self.record:
+            overrides.setdefault('ginko_recorder', {})['output'] = str(self.out / 'bag')
+            self.nodes.append(NodeProcess('ginko_recorder', 'ginko_bag.recorder_node'))
+        for node in self.nodes:
+            node.parameters = overrides.get(node.name, {})
+        self.events: list[str] = []
+
+    @staticmethod
+    def _check_params(path: Path) -> None:
+        import yaml
+        try:
+            data = yaml.safe_load(path.read_text())
+        except (OSError, yaml.YAMLError) as err:
+            raise SessionError(f'params file {path} is not valid YAML: {err}') from err
+        if not isinstance(data, dict) or not all(
+                isinstance(v, dict) and isinstance(v.get('ros__parameters', {}), dict)
+                for v in data.values()):
+            raise SessionError(f'params file {path} must map node names to '
+                               f'{{ros__parameters: {{...}}}} sections')
+
+    # --- environment ------------------------------------------------------------------------
+    @property
+    def env(self) -> dict[str, str]:
+        """The environment of every node: this session's domain, localhost-only discovery."""
+        env = dict(os.environ)
+        env['ROS_DOMAIN_ID'] = str(self.domain)
+        if self.localhost_only:
+            env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+        env['PYTHONUNBUFFERED'] = '1'
+        env['RCUTILS_COLORIZED_OUTPUT'] = '0'
+        return env
+
+    def _command(self, node: NodeProcess) -> list[str]:
+        cmd = [self.python, '-m', node.module, '--ros-args', '-r', f'__node:={node.name}',
+               '--params-file', str(self.params)]
+        for key, value in node.parameters.items():
+            cmd += ['-p', f'{key}:={_param_literal(value)}']
+        return cmd
+
+    # --- life cycle -------------------------------------------------------------------------
+    def start(self, timeout: float = 60.0) -> None:
+        """Start every node and wait until every service and action answers."""
+        self.domain, self._domain_lock = acquire_domain(self._preferred_domain)
+        (self.out / 'logs').mkdir(parents=True, exist_ok=True)
+        for node in self.nodes:
+            self._launch(node)
+        self._write_session_file()
+        try:
+            self.wait_ready(timeout)
+        except SessionError:
+            self.stop()
+            raise
+
+    def _launch(self, node: NodeProcess) -> None:
+        if node.log is None:
+            node.log = open(self.out / 'logs' / f'{node.name}.log', 'a', buffering=1)
+        node.log.write(f'--- {time.strftime("%Y-%m-%d %H:%M:%S")} starting '
+                       f'{" ".join(self._command(node))}\n')
+        node.process = subprocess.Popen(self._command(node), env=self.env, stdout=node.log,
+                                        stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                        start_new_session=True)
+        node.started_at = time.monotonic()
+
+    def wait_ready(self, timeout: float) -> float:
+        """Block until every service and the navigation action answer; return seconds taken."""
+        start = time.monotonic()
+        probe = _Probe(self.domain)
+        try:
+            pending = list(SERVICES) + list(ACTIONS)
+            while pending:
+                for node in self.nodes:
+                    if not node.alive() and node.process is not None:
+                        rc = node.process.returncode
+                        raise SessionError(
+                            f'{node.name} exited with code {rc} while starting; see '
+                            f'{self.out / "logs" / (node.name + ".log")}:\n'
+                            + _tail(self.out / 'logs' / f'{node.name}.log'))
+                pending = [name for name in pending if not probe.ready(name)]
+                if pending and time.monotonic() - start > timeout:
+                    raise SessionError(f'not ready after {timeout:.0f} s: '
+                                       f'{", ".join(pending)} do not answer')
+        finally:
+            probe.close()
+        return time.monotonic() - start
+
+    def supervise(self) -> list[str]:
+        """Restart every node that died; return what was done (one line each)."""
+        done = []
+        for node in self.nodes:
+            if node.process is None or node.alive():
+                continue
+            rc = node.process.returncode
+            if not self.restart or node.restarts >= self.max_restarts:
+                line = f'{node.name} exited with code {rc}; not restarted'
+                if line not in self.events:
+                    done.append(line)
+                    self.events.append(line)
+                continue
+            node.restarts += 1
+            self._launch(node)
+            line = (f'{node.name} exited with code {rc}; restarted '
+                    f'(restart {node.restarts} of {self.max_restarts})')
+            done.append(line)
+            self.events.append(line)
+        if done:
+            self._write_session_file()
+        return done
+
+    def stop(self, timeout: float = 10.0) -> None:
+        """SIGTERM every node, the recorder last so it records the others' last words."""
+        order = [n for n in self.nodes if n.name != 'ginko_recorder'] + [
+            n for n in self.nodes if n.name == 'ginko_recorder']
+        for group in (order[:-1], order[-1:]) if self.record else (order, []):
+            for node in group:
+                if node.alive():
+                    node.process.send_signal(signal.SIGTERM)
+            deadline = time.monotonic() + timeout
+            for node in group:
+                if node.process is None:
+                    continue
+                try:
+                    node.process.wait(timeout=max(deadline - time.monotonic(), 0.1))
+                except subprocess.TimeoutExpired:
+                    node.process.kill()
+                    node.process.wait()
+        for node in self.nodes:
+            if node.log is not None:
+                node.log.close()
+                node.log = None
+        if self._domain_lock is not None:
+            self._domain_lock.close()
+            self._domain_lock = None
+
+    def _write_session_file(self) -> None:
+        info = {'domain': self.domain, 'out': str(self.out), 'params': str(self.params),
+                'localhost_only': self.localhost_only, 'record': self.record,
+                'nodes': {n.name: {'pid': n.process.pid if n.process else None,
+                                   'restarts': n.restarts, 'parameters': n.parameters}
+                          for n in self.nodes},
+                'events': self.events}
+        (self.out / 'session.json').write_text(json.dumps(info, indent=2) + '\n')
+
+    def node(self, name: str) -> NodeProcess:
+        for node in self.nodes:
+            if node.name == name:
+                return node
+        raise KeyError(name)
+
+    def __enter__(self) -> GinkoSession:
+        self.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+
+class _Probe:
+    """An rclpy context of its own on the session's domain, to ask whether services answer."""
+
+    def __init__(self, domain: int) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.signals import SignalHandlerOptions
+        self._rclpy = rclpy
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node('ginko_session_probe', context=self.context)
+        self._clients: dict = {}
+
+    def ready(self, name: str) -> bool:
+        if name in ACTIONS:
+            from rclpy.action import ActionClient
+            from ginko_msgs.action import NavigateToRegion
+            client = self._clients.get(name) or ActionClient(self.node, NavigateToRegion, name)
+            self._clients[name] = client
+            return client.wait_for_server(timeout_sec=0.2)
+        from ginko_msgs import srv
+        kinds = {'/ginko/sim/get_world': srv.GetWorld, '/ginko/sim/reset': srv.Reset,
+                 '/ginko/classify': srv.Classify, '/ginko/get_model': srv.GetModel,
+                 '/ginko/relearn': srv.Relearn, '/ginko/plan': srv.Plan}
+        client = self._clients.get(name) or self.node.create_client(kinds[name], name)
+        self._clients[name] = client
+        return client.wait_for_service(timeout_sec=0.2)
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+
+
+def _param_literal(value) -> str:
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, str):
+        return value if value else "''"
+    return json.dumps(value)
+
+
+def _tail(path: Path, lines: int = 15) -> str:
+    try:
+        return '\n'.join('    ' + line for line in path.read_text(errors='replace')
+                         .splitlines()[-lines:])
+    except OSError:
+        return '    (no log)'
+
+
+def _importable(module: str) -> bool:
+    import importlib.util
+    try:
+        return importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        return False
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """`ros2 run ginko_commander bringup --out DIR`: the same as `scripts/ginko up`."""
+    import argparse
+    parser = argparse.ArgumentParser(prog='bringup', description=__doc__.splitlines()[0])
+    parser.add_argument('--out', default='runs/bringup')
+    parser.add_argument('--domain', type=int)
+    parser.add_argument('--world')
+    parser.add_argument('--params')
+    parser.add_argument('--no-record', action='store_true')
+    args = parser.parse_args(argv)
+    session = GinkoSession(out=args.out, domain=args.domain, world=args.world,
+                           params=args.params, record=not args.no_record)
+    return run_until_signalled(session, print)
+
+
+def run_until_signalled(session: GinkoSession, say, on_ready=None) -> int:
+    """Start, supervise until SIGINT/SIGTERM, stop; return the exit code."""
+    stop = []
+
+    def handler(signum, frame):
+        stop.append(signum)
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        session.start()
+        if on_ready is not None:
+            on_ready(session)
+        while not stop:
+            for line in session.supervise():
+                say(line)
+            time.sleep(0.2)
+    except SessionError as err:
+        say(f'error: {err}')
+        return 2
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        session.stop()
+    say('GINKO stopped')
+    return 0

@@ -1,0 +1,95 @@
+"""The only place where ginko_learner's core types become ROS messages and back."""
+from __future__ import annotations
+
+import math
+from typing import Iterable, Sequence
+
+from builtin_interfaces.msg import Duration
+from geometry_msgs.msg import Point
+from ginko_msgs.msg import Box as BoxMsg
+from ginko_msgs.msg import CharacteristicRegion as RegionMsg
+from ginko_msgs.msg import Model as ModelMsg
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from ginko_learner.box import Box
+from ginko_learner.regions import CharacteristicRegion
+
+
+def box_to_msg(box: Box) -> BoxMsg:
+    return BoxMsg(lower=list(box.lower), upper=list(box.upper))
+
+
+def box_from_msg(msg: BoxMsg) -> Box:
+    """A core Box; raises InvalidBoxError for NaN bounds, lower > upper or unequal lengths."""
+    return Box(tuple(msg.lower), tuple(msg.upper))
+
+
+def region_to_msg(region: CharacteristicRegion) -> RegionMsg:
+    return RegionMsg(
+        action=region.action, id=int(region.id), box=box_to_msg(region.box),
+        behaviour=[int(b) for b in region.behaviour], data_count=int(region.data_count),
+        support=int(region.support), purity=float(region.purity),
+        marked_incorrect=bool(region.marked_incorrect),
+        change_mean=[float(v) for v in region.change_mean],
+        change_std=[float(v) for v in region.change_std])
+
+
+def region_from_msg(msg: RegionMsg) -> CharacteristicRegion:
+    return CharacteristicRegion(
+        action=msg.action, id=int(msg.id), box=box_from_msg(msg.box),
+        behaviour=tuple(int(b) for b in msg.behaviour), data_count=int(msg.data_count),
+        support=int(msg.support), marked_incorrect=bool(msg.marked_incorrect),
+        change_mean=tuple(msg.change_mean), change_std=tuple(msg.change_std))
+
+
+def model_from_msg(msg: ModelMsg) -> dict[str, list[CharacteristicRegion]]:
+    """The planner's view of a Model message: each action's regions."""
+    model: dict[str, list[CharacteristicRegion]] = {a: [] for a in msg.actions}
+    for r in msg.regions:
+        model.setdefault(r.action, []).append(region_from_msg(r))
+    return model
+
+
+# Behaviour colours for RViz/Foxglove: hue from the direction of change, grey for "no change".
+def behaviour_colour(behaviour: Sequence[int], alpha: float = 0.35) -> ColorRGBA:
+    b = list(behaviour) + [0, 0]
+    if not any(behaviour):
+        return ColorRGBA(r=0.5, g=0.5, b=0.5, a=alpha)
+    angle = math.atan2(b[1], b[0])
+    hue = (angle / (2 * math.pi)) % 1.0
+    import colorsys
+    r, g, bl = colorsys.hsv_to_rgb(hue, 0.85, 0.9)
+    return ColorRGBA(r=r, g=g, b=bl, a=alpha)
+
+
+def region_markers(regions: Iterable[CharacteristicRegion], *, known_lower: Sequence[float],
+                   known_upper: Sequence[float], frame_id: str, stamp) -> MarkerArray:
+    """One flat cube per region of each action (x, y of the first two sensors), one namespace
+    per action; infinite sides are drawn to one metre beyond the sensor extremes seen."""
+    markers = [Marker(action=Marker.DELETEALL)]
+    lo = [v - 1.0 for v in known_lower[:2]] if len(known_lower) >= 2 else [-1.0, -1.0]
+    hi = [v + 1.0 for v in known_upper[:2]] if len(known_upper) >= 2 else [1.0, 1.0]
+    for region in regions:
+        if region.box.dim < 2:
+            continue
+        xy = Box(region.box.lower[:2], region.box.upper[:2])
+        clipped = xy.clip(lo, hi)
+        m = Marker()
+        m.header.frame_id = frame_id
+        m.header.stamp = stamp
+        m.ns = region.action
+        m.id = int(region.id)
+        m.type = Marker.CUBE
+        m.action = Marker.ADD
+        m.pose.position = Point(x=0.5 * (clipped.lower[0] + clipped.upper[0]),
+                                y=0.5 * (clipped.lower[1] + clipped.upper[1]), z=0.0)
+        m.pose.orientation.w = 1.0
+        m.scale.x = max(clipped.upper[0] - clipped.lower[0], 1e-3)
+        m.scale.y = max(clipped.upper[1] - clipped.lower[1], 1e-3)
+        m.scale.z = 0.01
+        m.color = behaviour_colour(region.behaviour)
+        m.lifetime = Duration()
+        m.frame_locked = False
+        markers.append(m)
+    return MarkerArray(markers=markers)

@@ -1,0 +1,280 @@
+"""learner_node: GINKO's induction component as a ROS 2 node (the PLS learner service).
+
+Builds experiences from /ginko/configuration and /ginko/executed_action, learns them into the
+region memory, journals every experience in the run folder before acknowledging it on
+/ginko/learner/status, and restores the journal on start: a learner killed and restarted loses
+no acknowledged experience. Serves /ginko/classify, /ginko/get_model and /ginko/relearn, and
+publishes the model (latched /ginko/model) and region markers (latched /ginko/region_markers).
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+from ginko_msgs.msg import Configuration, ExecutedAction, LearnerStatus
+from ginko_msgs.msg import Model as ModelMsg
+from ginko_msgs.srv import Classify, GetModel, Relearn
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from visualization_msgs.msg import MarkerArray
+
+from ginko_learner.conversions import region_markers, region_to_msg
+from ginko_learner.errors import GinkoError
+from ginko_learner.experience import ExperienceBuilder
+from ginko_learner.initial_model import load_initial_model
+from ginko_learner.journal import ExperienceJournal, read_journal
+from ginko_learner.memory import RegionMemory
+
+STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                        depth=10000, durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST, depth=1,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+JOURNAL_NAME = 'experiences.jsonl'
+
+
+def default_initial_model() -> str:
+    """The initial model shipped with ginko_learner (share/ginko_learner/config)."""
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        share = Path(get_package_share_directory('ginko_learner'))
+        candidate = share / 'config' / 'initial_model.yaml'
+        if candidate.is_file():
+            return str(candidate)
+    except (ImportError, LookupError, ValueError):
+        pass
+    return str(Path(__file__).resolve().parents[1] / 'config' / 'initial_model.yaml')
+
+
+def build_memory(params: dict, journal: Path | None) -> tuple[RegionMemory, int, int, int]:
+    """A memory from parameters, with every journalled experience learned again, in order.
+
+    Returns the memory, the number of experiences restored and the last (step, episode).
+    """
+    initial = load_initial_model(params['initial_model'])
+    memory = RegionMemory(
+        initial.sensors, initial, repartitioning=params['repartitioning'],
+        consistency=params['consistency'], boundary=params['boundary'],
+        passive_interval=params['passive_interval'], dead_band=params['dead_band'])
+    restored, last_step, last_episode = 0, 0, 0
+    if journal is not None:
+        for exp in read_journal(journal):
+            memory.observe(exp.before, exp.action, exp.after)
+            restored += 1
+            last_step, last_episode = exp.step, exp.episode
+    return memory, restored, last_step, last_episode
+
+
+class LearnerNode(Node):
+    """Thin ROS wrapper of RegionMemory: topics in, services and latched model out."""
+
+    def __init__(self) -> None:
+        super().__init__('ginko_learner')
+        d = self.declare_parameter
+        d('initial_model', default_initial_model(), ParameterDescriptor(
+            description='YAML file of the deliberately inadequate initial model'))
+        d('repartitioning', 'incremental', ParameterDescriptor(
+            description='complete (all of an action\'s space) or incremental (marked regions)'))
+        d('consistency', 'active', ParameterDescriptor(
+            description='active (repartition at once) or passive (every passive_interval)'))
+        d('boundary', 'conservative', ParameterDescriptor(
+            description='PLS boundary placement: conservative or liberal'))
+        d('passive_interval', 100, ParameterDescriptor(
+            description='experiences between deferred repartitions in passive mode',
+            integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)]))
+        d('dead_band', 1e-6, ParameterDescriptor(
+            description='largest change of a sensor that still reads as constant',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=1e6)]))
+        d('run_dir', '', ParameterDescriptor(
+            description='run folder for the experience journal; empty: no persistence'))
+        d('publish_period', 0.1, ParameterDescriptor(
+            description='seconds between status, model and marker updates',
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0)]))
+        d('publish_markers', True, ParameterDescriptor(
+            description='publish region markers for RViz/Foxglove'))
+        d('frame_id', 'world', ParameterDescriptor(description='frame of the markers'))
+        params = {name: self.get_parameter(name).value for name in (
+            'initial_model', 'repartitioning', 'consistency', 'boundary', 'passive_interval',
+            'dead_band', 'run_dir', 'publish_period', 'publish_markers', 'frame_id')}
+        self._params = params
+        run_dir = params['run_dir']
+        journal_path = Path(run_dir) / 'memory' / JOURNAL_NAME if run_dir else None
+        start = time.monotonic()
+        self.memory, restored, self._last_step, self._last_episode = build_memory(
+            params, journal_path)
+        self._journal = ExperienceJournal(journal_path) if journal_path else None
+        self._acknowledged = restored
+        if restored:
+            self.get_logger().info(
+                f'restored {restored} experiences from {journal_path} in '
+                f'{time.monotonic() - start:.2f} s')
+        self._builder = ExperienceBuilder()
+        self._sensor_names = list(self.memory.sensor_names)
+        self._names_warned = False
+        self._published_version = -1
+
+        self.create_subscription(Configuration, '/ginko/configuration', self._on_configuration,
+                                 STREAM_QOS)
+        self.create_subscription(ExecutedAction, '/ginko/executed_action', self._on_executed,
+                                 STREAM_QOS)
+        self._model_pub = self.create_publisher(ModelMsg, '/ginko/model', LATCHED_QOS)
+        self._marker_pub = self.create_publisher(MarkerArray, '/ginko/region_markers',
+                                                 LATCHED_QOS)
+        self._status_pub = self.create_publisher(LearnerStatus, '/ginko/learner/status',
+                                                 QoSProfile(depth=10))
+        self.create_service(Classify, '/ginko/classify', self._classify)
+        self.create_service(GetModel, '/ginko/get_model', self._get_model)
+        self.create_service(Relearn, '/ginko/relearn', self._relearn)
+        self.create_timer(params['publish_period'], self._tick)
+        self._tick()
+
+    # --- topics ---------------------------------------------------------------------------
+    def _on_configuration(self, msg: Configuration) -> None:
+        if list(msg.names) != self._sensor_names:
+            if not self._names_warned:
+                self._names_warned = True
+                self.get_logger().error(
+                    f'configuration sensors {list(msg.names)} differ from the model\'s '
+                    f'{self._sensor_names}: ignoring such configurations')
+            return
+        self._learn(self._builder.add_configuration(msg.episode, msg.step, msg.values))
+
+    def _on_executed(self, msg: ExecutedAction) -> None:
+        if msg.success:
+            self._learn(self._builder.add_action(msg.episode, msg.step, msg.action))
+
+    def _learn(self, experiences) -> None:
+        for exp in experiences:
+            try:
+                self.memory.observe(exp.before, exp.action, exp.after)
+            except GinkoError as err:
+                self.get_logger().warning(f'experience at step {exp.step} not learned: {err}')
+                continue
+            if self._journal is not None:
+                self._journal.append(exp)
+            self._last_step, self._last_episode = exp.step, exp.episode
+
+    # --- periodic: acknowledge, publish ------------------------------------------------------
+    def _tick(self) -> None:
+        if self._journal is not None:
+            self._journal.flush()
+        self._acknowledged = self.memory.experiences
+        self._status_pub.publish(self.status())
+        if self.memory.version != self._published_version:
+            self._published_version = self.memory.version
+            self._model_pub.publish(self.model_msg())
+            if self._params['publish_markers']:
+                self._marker_pub.publish(self.markers())
+
+    def status(self) -> LearnerStatus:
+        m = self.memory
+        msg = LearnerStatus(experiences=self._acknowledged, last_step=self._last_step,
+                            last_episode=self._last_episode,
+                            misclassifications=m.misclassifications,
+                            repartitions=m.repartitions, regions=m.n_regions(),
+                            model_version=m.version)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        return msg
+
+    def model_msg(self, action: str = '') -> ModelMsg:
+        m = self.memory
+        regions = m.regions(action or None)
+        known = m.known_box()
+        msg = ModelMsg(
+            sensor_names=list(m.sensor_names), actions=list(m.actions),
+            regions=[region_to_msg(r) for r in regions],
+            known_lower=list(known.lower) if known else [],
+            known_upper=list(known.upper) if known else [],
+            experiences=m.experiences, misclassifications=m.misclassifications,
+            repartitions=m.repartitions, repartitioning=m.repartitioning,
+            consistency=m.consistency, boundary=m.boundary, version=m.version)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self._params['frame_id']
+        return msg
+
+    def markers(self) -> MarkerArray:
+        known = self.memory.known_box()
+        lo = known.lower if known else (0.0, 0.0)
+        hi = known.upper if known else (1.0, 1.0)
+        return region_markers(self.memory.regions(), known_lower=lo, known_upper=hi,
+                              frame_id=self._params['frame_id'],
+                              stamp=self.get_clock().now().to_msg())
+
+    # --- services ---------------------------------------------------------------------------
+    def _classify(self, request: Classify.Request, response: Classify.Response):
+        try:
+            region = self.memory.classify(request.action, list(request.configuration))
+        except GinkoError as err:
+            response.success, response.message = False, str(err)
+            return response
+        response.success, response.message = True, f'region {region.id} of {region.action}'
+        response.region = region_to_msg(region)
+        return response
+
+    def _get_model(self, request: GetModel.Request, response: GetModel.Response):
+        if request.action and request.action not in self.memory.actions:
+            response.success = False
+            response.message = (f'unknown action {request.action!r}; actions are '
+                                f'{list(self.memory.actions)}')
+            return response
+        response.model = self.model_msg(request.action)
+        response.success = True
+        response.message = (f'{len(response.model.regions)} regions, '
+                            f'{self.memory.experiences} experiences')
+        return response
+
+    def _relearn(self, request: Relearn.Request, response: Relearn.Response):
+        start = time.perf_counter()
+        try:
+            if request.action and request.action not in self.memory.actions:
+                raise GinkoError(f'unknown action {request.action!r}; actions are '
+                                 f'{list(self.memory.actions)}')
+            self.memory.configure(repartitioning=request.repartitioning or None,
+                                  consistency=request.consistency or None,
+                                  boundary=request.boundary or None)
+            changed = self.memory.repartition(request.action or None, all_regions=True)
+        except GinkoError as err:
+            response.success, response.message = False, str(err)
+            return response
+        response.success = True
+        response.regions = self.memory.n_regions(request.action or None)
+        response.experiences = self.memory.experiences
+        response.duration_ms = (time.perf_counter() - start) * 1e3
+        response.message = (f'repartitioned {changed} regions ({self.memory.repartitioning}, '
+                            f'{self.memory.consistency}, {self.memory.boundary})')
+        self._tick()
+        return response
+
+    def close(self) -> None:
+        if self._journal is not None:
+            self._journal.close()
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = LearnerNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except GinkoError as err:
+        print(f'learner_node: {err}', file=sys.stderr)
+        return 2
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,133 @@
+"""explorer_node: the paper's experiment, a robot set to wander randomly, in lock-step.
+
+Random actions held for random durations (seeded) are sent on /ginko/action_command; each next
+command waits only for the simulator's ExecutedAction of the previous one (one round trip per
+step). The learner and the recorder follow the same topics asynchronously. With ``steps > 0``
+the node wanders that many steps, reports on /ginko/explorer/status and exits 0.
+"""
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import rclpy
+from ginko_msgs.msg import ActionCommand, ExecutedAction
+from ginko_msgs.srv import GetWorld
+from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from ginko_monitor.explorer import Wanderer
+
+STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                        depth=1000, durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST, depth=1,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class ExplorerNode(Node):
+    """Drives the simulator with a seeded random wander."""
+
+    def __init__(self) -> None:
+        super().__init__('ginko_explorer')
+        self.declare_parameter('steps', 0, ParameterDescriptor(
+            description='steps to wander, then exit; 0: wait for nothing and exit at once',
+            integer_range=[IntegerRange(from_value=0, to_value=100_000_000, step=1)]))
+        self.declare_parameter('seed', 0, ParameterDescriptor(description='wander seed'))
+        self.declare_parameter('max_hold', 10, ParameterDescriptor(
+            description='most steps an action is held',
+            integer_range=[IntegerRange(from_value=1, to_value=100_000, step=1)]))
+        self.declare_parameter('timeout', 10.0, ParameterDescriptor(
+            description='seconds to wait for the simulator to answer one command'))
+        self._pub = self.create_publisher(ActionCommand, '/ginko/action_command', STREAM_QOS)
+        self._status = self.create_publisher(String, '/ginko/explorer/status', LATCHED_QOS)
+        self.create_subscription(ExecutedAction, '/ginko/executed_action', self._on_executed,
+                                 STREAM_QOS)
+        self._world = self.create_client(GetWorld, '/ginko/sim/get_world')
+        self._answered: int | None = None
+        self.rejected = 0
+
+    def _on_executed(self, msg: ExecutedAction) -> None:
+        if msg.source == 'explorer':
+            self._answered = msg.command_id
+            if not msg.success:
+                self.rejected += 1
+
+    def publish_status(self, **fields) -> None:
+        self._status.publish(String(data=json.dumps(fields)))
+
+
+def _spin_until(executor, predicate, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline or not rclpy.ok():
+            return False
+        executor.spin_once(timeout_sec=0.05)
+    return True
+
+
+def wander(node: ExplorerNode, executor, steps: int) -> int:
+    """Wander ``steps`` lock-step steps; return 0, or 1 when the simulator stopped answering."""
+    if not node._world.wait_for_service(timeout_sec=30.0):
+        node.get_logger().error('no simulator: /ginko/sim/get_world does not answer')
+        return 1
+    future = node._world.call_async(GetWorld.Request())
+    if not _spin_until(executor, future.done, 30.0) or not future.result().success:
+        node.get_logger().error('the simulator did not describe its world')
+        return 1
+    actions = list(future.result().actions)
+    wanderer = Wanderer(actions, seed=node.get_parameter('seed').value,
+                        max_hold=node.get_parameter('max_hold').value)
+    timeout = node.get_parameter('timeout').value
+    # Wait until the simulator's subscription matched ours, so no first command is lost.
+    _spin_until(executor, lambda: node._pub.get_subscription_count() > 0, 30.0)
+    command = ActionCommand(source='explorer')
+    start = time.monotonic()
+    report = max(steps // 20, 1)
+    for i in range(1, steps + 1):
+        command.id = i
+        command.action = wanderer.next_action()
+        node._pub.publish(command)
+        if not _spin_until(executor, lambda: node._answered == i, timeout):
+            node.get_logger().error(f'the simulator did not answer command {i} in {timeout} s')
+            node.publish_status(steps=i - 1, done=False, error='simulator stopped answering')
+            return 1
+        if i % report == 0 or i == steps:
+            rate = i / max(time.monotonic() - start, 1e-9)
+            node.publish_status(steps=i, total=steps, steps_per_s=round(rate, 1),
+                                rejected=node.rejected, done=i == steps)
+    elapsed = time.monotonic() - start
+    node.get_logger().info(f'wandered {steps} steps in {elapsed:.2f} s '
+                           f'({steps / max(elapsed, 1e-9):.0f} steps/s)')
+    return 0
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    rc = 0
+    try:
+        node = ExplorerNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        steps = node.get_parameter('steps').value
+        if steps > 0:
+            rc = wander(node, executor, steps)
+        else:
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return rc
+
+
+if __name__ == '__main__':
+    sys.exit(main())

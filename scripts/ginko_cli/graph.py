@@ -1,0 +1,117 @@
+"""What `up`, `run`, `plan` and `navigate` share: run folders, domains, printing."""
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from pathlib import Path
+
+from ginko_cli import CommandError
+from ginko_cli.bootstrap import ROOT
+
+DEFAULT_GOAL = ([8.0, 8.0], [9.5, 9.5])  # the paper's far corner in the default world
+HOME_GOAL = ([0.5, 0.5], [1.5, 1.5])
+
+
+def add_graph_arguments(parser) -> None:
+    parser.add_argument('--out', type=Path, default=None,
+                        help='run folder (logs, memory, bag); default runs/<date-time>')
+    parser.add_argument('--domain', type=int, default=None,
+                        help='ROS_DOMAIN_ID 0..232; default: a free one from 42 up')
+    parser.add_argument('--world', default=None,
+                        help='world name (default, noisy, ranges) or path to a world YAML')
+    parser.add_argument('--params', type=Path, default=None,
+                        help='params YAML for every node (ROS 2 params-file format)')
+    parser.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
+                        help='override one parameter, e.g. ginko_learner.boundary=liberal')
+    parser.add_argument('--no-record', action='store_true', help='do not record a bag')
+    parser.add_argument('--all-interfaces', action='store_true',
+                        help='discover beyond localhost (default: localhost only)')
+
+
+def run_folder(out: Path | None) -> Path:
+    if out is None:
+        out = ROOT / 'runs' / time.strftime('%Y%m%d-%H%M%S')
+    out = out.resolve()
+    if out.exists() and not out.is_dir():
+        raise CommandError(f'--out {out} exists and is not a folder')
+    return out
+
+
+def parse_overrides(items: list[str]) -> dict[str, dict]:
+    import yaml
+    overrides: dict[str, dict] = {}
+    for item in items:
+        key, sep, value = item.partition('=')
+        node, dot, param = key.partition('.')
+        if not sep or not dot or not node or not param:
+            raise CommandError(f'--set needs NODE.PARAM=VALUE, got {item!r}')
+        try:
+            overrides.setdefault(node, {})[param] = yaml.safe_load(value)
+        except yaml.YAMLError as err:
+            raise CommandError(f'--set {item!r}: value is not YAML: {err}') from err
+    return overrides
+
+
+def make_session(args):
+    from ginko_commander.session import GinkoSession, SessionError
+    if args.domain is not None and not 0 <= args.domain <= 232:
+        raise CommandError(f'--domain must be 0..232 (Fast DDS limit), got {args.domain}')
+    if args.params is not None and not args.params.is_file():
+        raise CommandError(f'--params {args.params}: no such file')
+    try:
+        return GinkoSession(out=run_folder(args.out), domain=args.domain, world=args.world,
+                            params=args.params, record=not args.no_record,
+                            localhost_only=not args.all_interfaces,
+                            overrides=parse_overrides(args.set))
+    except SessionError as err:
+        raise CommandError(str(err)) from err
+
+
+def cli_lines(domain: int) -> str:
+    lo, hi = DEFAULT_GOAL
+    return '\n'.join([
+        'In another shell (a full ROS 2 install works too; see README):',
+        f'  eval "$(scripts/ginko env --domain {domain})"',
+        '  ros2 service call /ginko/plan ginko_msgs/srv/Plan '
+        f'"{{goal_lower: {lo}, goal_upper: {hi}, start: [1.0, 1.0]}}"',
+        '  ros2 action send_goal --feedback /ginko/navigate ginko_msgs/action/NavigateToRegion '
+        f'"{{goal_lower: {lo}, goal_upper: {hi}}}"',
+        f'  scripts/ginko plan --domain {domain} --goal 8 8 9.5 9.5 --start 1 1',
+        f'  scripts/ginko navigate --domain {domain} --goal 8 8 9.5 9.5',
+    ])
+
+
+def find_domain(domain: int | None) -> int:
+    """The domain of the graph to talk to: --domain, ROS_DOMAIN_ID, or the newest run's."""
+    if domain is not None:
+        if not 0 <= domain <= 232:
+            raise CommandError(f'--domain must be 0..232, got {domain}')
+        return domain
+    if os.environ.get('ROS_DOMAIN_ID', '').isdigit():
+        return int(os.environ['ROS_DOMAIN_ID'])
+    sessions = sorted((ROOT / 'runs').glob('*/session.json'), key=lambda p: p.stat().st_mtime)
+    if sessions:
+        return int(json.loads(sessions[-1].read_text())['domain'])
+    raise CommandError('no --domain given, ROS_DOMAIN_ID unset and no run found: start '
+                       '`scripts/ginko up` first')
+
+
+def parse_goal(values: list[float]) -> tuple[list[float], list[float]]:
+    """--goal LOWER... UPPER...: the first half are lower bounds, the second upper ones."""
+    if not values or len(values) % 2:
+        raise CommandError(f'--goal needs lower bounds then upper bounds (an even count), '
+                           f'got {len(values)} numbers')
+    half = len(values) // 2
+    lower, upper = list(values[:half]), list(values[half:])
+    for lo, hi in zip(lower, upper):
+        if math.isnan(lo) or math.isnan(hi) or lo > hi:
+            raise CommandError(f'--goal bounds must satisfy lower <= upper, got {lo} > {hi}')
+    return lower, upper
+
+
+def format_box(lower, upper) -> str:
+    def f(v: float) -> str:
+        return '-inf' if v == -math.inf else 'inf' if v == math.inf else f'{v:g}'
+    return ' x '.join(f'[{f(a)}, {f(b)}]' for a, b in zip(lower, upper))
