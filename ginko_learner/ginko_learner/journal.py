@@ -3,6 +3,9 @@
 Each line is one JSON object; floats are written with ``repr`` so reading them back is exact.
 A process killed mid-write leaves at most one partial last line, which ``read`` ignores and
 ``ExperienceJournal`` cuts off before appending. Data only: nothing in the file is executed.
+
+Besides experiences the journal holds the learner's relearn requests (lines with a ``relearn``
+key), in stream order, so a restored memory is the one that was lost.
 """
 from __future__ import annotations
 
@@ -10,7 +13,7 @@ import json
 import math
 import os
 from pathlib import Path
-from typing import Iterator
+from typing import Iterator, Union
 
 from ginko_learner.errors import ModelFileError
 from ginko_learner.experience import Experience
@@ -36,8 +39,24 @@ def _decode(line: str, where: str) -> Experience:
     return exp
 
 
-def read_journal(path: Path | str) -> Iterator[Experience]:
-    """Every complete experience of a journal, in order; a partial last line is skipped."""
+Entry = Union[Experience, dict]
+"""A journal entry: an experience, or a relearn request {'relearn': {...}}."""
+
+
+def _decode_event(line: str, where: str) -> dict:
+    try:
+        d = json.loads(line)
+        event = d['relearn']
+        if not isinstance(event, dict) or not all(
+                isinstance(k, str) and isinstance(v, str) for k, v in event.items()):
+            raise ValueError('relearn must map strategy names to strings')
+    except (ValueError, KeyError, TypeError) as err:
+        raise ModelFileError(f'{where}: not a journal line ({err})') from err
+    return {'relearn': event}
+
+
+def read_journal(path: Path | str) -> Iterator[Entry]:
+    """Every complete entry of a journal, in order; a partial last line is skipped."""
     path = Path(path)
     if not path.exists():
         return
@@ -45,7 +64,9 @@ def read_journal(path: Path | str) -> Iterator[Experience]:
         for number, line in enumerate(f, 1):
             if not line.endswith('\n'):
                 return  # cut off by a crash mid-write: never acknowledged
-            if line.strip():
+            if line.startswith('{"relearn"'):
+                yield _decode_event(line, f'{path}:{number}')
+            elif line.strip():
                 yield _decode(line, f'{path}:{number}')
 
 
@@ -70,6 +91,11 @@ class ExperienceJournal:
 
     def append(self, exp: Experience) -> None:
         self._file.write(_encode(exp))
+        self.pending += 1
+
+    def append_relearn(self, request: dict[str, str]) -> None:
+        """Journal a relearn request at its place in the stream."""
+        self._file.write(json.dumps({'relearn': request}, separators=(',', ':')) + '\n')
         self.pending += 1
 
     def flush(self, *, sync: bool = False) -> int:

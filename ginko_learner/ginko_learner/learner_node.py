@@ -8,6 +8,7 @@ publishes the model (latched /ginko/model) and region markers (latched /ginko/re
 """
 from __future__ import annotations
 
+import json
 import sys
 import time
 from pathlib import Path
@@ -20,14 +21,17 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
 from ginko_learner.conversions import region_markers, region_to_msg
 from ginko_learner.errors import GinkoError
 from ginko_learner.experience import ExperienceBuilder
 from ginko_learner.initial_model import load_initial_model
-from ginko_learner.journal import ExperienceJournal, read_journal
+from ginko_learner.journal import ExperienceJournal
 from ginko_learner.memory import RegionMemory
+from ginko_learner.replay import (apply_relearn, check_relearn, memory_from_parameters,
+                                  replay_journal)
 
 STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         depth=10000, durability=DurabilityPolicy.VOLATILE)
@@ -51,22 +55,14 @@ def default_initial_model() -> str:
 
 
 def build_memory(params: dict, journal: Path | None) -> tuple[RegionMemory, int, int, int]:
-    """A memory from parameters, with every journalled experience learned again, in order.
+    """A memory from parameters, with every journalled entry learned again, in order.
 
     Returns the memory, the number of experiences restored and the last (step, episode).
     """
-    initial = load_initial_model(params['initial_model'])
-    memory = RegionMemory(
-        initial.sensors, initial, repartitioning=params['repartitioning'],
-        consistency=params['consistency'], boundary=params['boundary'],
-        passive_interval=params['passive_interval'], dead_band=params['dead_band'])
-    restored, last_step, last_episode = 0, 0, 0
-    if journal is not None:
-        for exp in read_journal(journal):
-            memory.observe(exp.before, exp.action, exp.after)
-            restored += 1
-            last_step, last_episode = exp.step, exp.episode
-    return memory, restored, last_step, last_episode
+    memory = memory_from_parameters(params)
+    if journal is None or not journal.exists():
+        return memory, 0, 0, 0
+    return (memory, *replay_journal(memory, journal))
 
 
 class LearnerNode(Node):
@@ -126,11 +122,27 @@ class LearnerNode(Node):
                                                  LATCHED_QOS)
         self._status_pub = self.create_publisher(LearnerStatus, '/ginko/learner/status',
                                                  QoSProfile(depth=10))
+        # The learner's own parameters and initial model, latched: a recorded bag carries them,
+        # so `scripts/ginko relearn BAG` reproduces this learner exactly.
+        self._params_pub = self.create_publisher(String, '/ginko/learner/parameters',
+                                                 LATCHED_QOS)
+        self._params_pub.publish(String(data=json.dumps(self.learning_parameters())))
+        self._relearn_pub = self.create_publisher(String, '/ginko/learner/relearns', QoSProfile(
+            depth=100, reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL))
         self.create_service(Classify, '/ginko/classify', self._classify)
         self.create_service(GetModel, '/ginko/get_model', self._get_model)
         self.create_service(Relearn, '/ginko/relearn', self._relearn)
         self.create_timer(params['publish_period'], self._tick)
         self._tick()
+
+    def learning_parameters(self) -> dict:
+        """Everything that decides what this learner learns from a stream of experiences."""
+        m = self.memory
+        return {'repartitioning': m.repartitioning, 'consistency': m.consistency,
+                'boundary': m.boundary, 'passive_interval': m.passive_interval,
+                'dead_band': list(m.dead_band), 'sensor_names': list(m.sensor_names),
+                'initial_model': load_initial_model(self._params['initial_model']).as_dict()}
 
     # --- topics ---------------------------------------------------------------------------
     def _on_configuration(self, msg: Configuration) -> None:
@@ -229,17 +241,19 @@ class LearnerNode(Node):
 
     def _relearn(self, request: Relearn.Request, response: Relearn.Response):
         start = time.perf_counter()
+        fields = {'repartitioning': request.repartitioning, 'consistency': request.consistency,
+                  'boundary': request.boundary, 'action': request.action}
         try:
-            if request.action and request.action not in self.memory.actions:
-                raise GinkoError(f'unknown action {request.action!r}; actions are '
-                                 f'{list(self.memory.actions)}')
-            self.memory.configure(repartitioning=request.repartitioning or None,
-                                  consistency=request.consistency or None,
-                                  boundary=request.boundary or None)
-            changed = self.memory.repartition(request.action or None, all_regions=True)
+            check_relearn(fields, self.memory)
+            changed = apply_relearn(self.memory, fields)
         except GinkoError as err:
             response.success, response.message = False, str(err)
             return response
+        if self._journal is not None:
+            self._journal.append_relearn(fields)
+        self._relearn_pub.publish(String(data=json.dumps(
+            {'experiences': self.memory.experiences, 'relearn': fields})))
+        self._params_pub.publish(String(data=json.dumps(self.learning_parameters())))
         response.success = True
         response.regions = self.memory.n_regions(request.action or None)
         response.experiences = self.memory.experiences
