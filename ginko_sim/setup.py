@@ -1,4 +1,6 @@
 """Simulated 2-DOF robot and sensors on pymunk, publishing GINKO configurations."""
+from glob import glob
+
 from setuptools import find_packages, setup
 
 package_name = 'ginko_sim'
@@ -9,7 +11,9 @@ setup(
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
-        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name, ['package.xml', 'README.md']),
+        ('share/' + package_name + '/worlds', sorted(glob('worlds/*.yaml'))),
+        ('share/' + package_name + '/config', sorted(glob('config/*.yaml'))),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -1,0 +1,214 @@
+"""The one place where ginko_sim turns messages into core types and back.
+
+The node's hot path reuses pre-built messages: ``fill_*`` functions overwrite the few fields that
+change per step, so a lock-step command costs no message construction at all. (rclpy serialises a
+message inside ``publish()``, so mutating it afterwards is safe.)
+"""
+from __future__ import annotations
+
+import array
+from typing import Sequence
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point
+from ginko_msgs.msg import Box, Configuration, ExecutedAction, WorldObstacle
+from ginko_msgs.srv import GetWorld, Reset
+from std_msgs.msg import ColorRGBA
+from visualization_msgs.msg import Marker, MarkerArray
+
+from ginko_sim.physics import Simulator
+from ginko_sim.world import Rect, World
+
+_NS_PER_S = 1_000_000_000
+_OBSTACLE_HEIGHT = 0.5
+_ROBOT_HEIGHT = 0.3
+
+
+def set_stamp(stamp: Time, nanoseconds: int) -> None:
+    """Overwrite a ``builtin_interfaces/Time`` in place from nanoseconds since the epoch."""
+    sec, nanosec = divmod(nanoseconds, _NS_PER_S)
+    stamp.sec = sec
+    stamp.nanosec = nanosec
+
+
+# -- configurations and executed actions --------------------------------------------------------
+
+
+def make_configuration(names: Sequence[str], frame_id: str) -> Configuration:
+    """A Configuration with the fixed fields (names, frame) set, to be filled per step."""
+    msg = Configuration()
+    msg.header.frame_id = frame_id
+    msg.names = list(names)
+    msg.values = array.array('d', [0.0] * len(names))
+    return msg
+
+
+def fill_configuration(msg: Configuration, *, step: int, values: Sequence[float], episode: int,
+                       nanoseconds: int) -> Configuration:
+    """Overwrite the per-step fields of a Configuration made by :func:`make_configuration`."""
+    set_stamp(msg.header.stamp, nanoseconds)
+    msg.step = step
+    msg.values = array.array('d', values)
+    msg.episode = episode
+    return msg
+
+
+def configuration_msg(names: Sequence[str], frame_id: str, *, step: int,
+                      values: Sequence[float], episode: int, nanoseconds: int) -> Configuration:
+    """A new, independent Configuration (for service responses)."""
+    return fill_configuration(make_configuration(names, frame_id), step=step, values=values,
+                              episode=episode, nanoseconds=nanoseconds)
+
+
+def make_executed_action(frame_id: str) -> ExecutedAction:
+    """An ExecutedAction with the frame set, to be filled per command."""
+    msg = ExecutedAction()
+    msg.header.frame_id = frame_id
+    return msg
+
+
+def fill_executed_action(msg: ExecutedAction, *, step: int, episode: int, action: str,
+                         command_id: int, source: str, success: bool, message: str,
+                         nanoseconds: int) -> ExecutedAction:
+    """Overwrite every field of an ExecutedAction made by :func:`make_executed_action`."""
+    set_stamp(msg.header.stamp, nanoseconds)
+    msg.step = step
+    msg.episode = episode
+    msg.action = action
+    msg.command_id = command_id
+    msg.source = source
+    msg.success = success
+    msg.message = message
+    return msg
+
+
+# -- services -------------------------------------------------------------------------------------
+
+
+def reset_target(request: Reset.Request) -> list[float] | None:
+    """The configuration a Reset request asks for; None (the world's start) when empty."""
+    values = list(request.configuration)
+    return values or None
+
+
+def box_msg(lower: Sequence[float], upper: Sequence[float]) -> Box:
+    """A ginko_msgs/Box from two sequences of bounds."""
+    return Box(lower=[float(v) for v in lower], upper=[float(v) for v in upper])
+
+
+def rect_msg(rect: Rect) -> Box:
+    """A planar rectangle as a ginko_msgs/Box in (x, y)."""
+    return box_msg(rect.lower, rect.upper)
+
+
+def fill_get_world(response: GetWorld.Response, sim: Simulator) -> GetWorld.Response:
+    """Describe the simulated world (with the step size in effect) in a GetWorld response."""
+    world = sim.world
+    response.success = True
+    response.message = ''
+    response.name = world.name
+    response.sensor_names = list(world.sensor_names)
+    response.actions = list(world.action_names)
+    response.step_size = sim.step_size
+    response.bounds = rect_msg(world.room)
+    response.obstacles = [WorldObstacle(name=o.name, box=rect_msg(o.rect))
+                          for o in world.obstacles]
+    response.robot_radius = world.robot_radius
+    response.start = [float(v) for v in world.start]
+    return response
+
+
+# -- markers --------------------------------------------------------------------------------------
+
+
+def _color(r: float, g: float, b: float, a: float = 1.0) -> ColorRGBA:
+    return ColorRGBA(r=r, g=g, b=b, a=a)
+
+
+def _flat_box(marker: Marker, rect: Rect, height: float) -> None:
+    cx, cy = rect.center
+    w, h = rect.size
+    marker.type = Marker.CUBE
+    marker.pose.position.x = cx
+    marker.pose.position.y = cy
+    marker.pose.position.z = 0.5 * height
+    marker.scale.x = w
+    marker.scale.y = h
+    marker.scale.z = height
+
+
+def world_markers(world: World, frame_id: str, nanoseconds: int) -> MarkerArray:
+    """The world for RViz or Foxglove: room outline, obstacles, slip patches and the start."""
+    markers: list[Marker] = []
+
+    def new(ns: str, marker_id: int) -> Marker:
+        marker = Marker()
+        marker.header.frame_id = frame_id
+        set_stamp(marker.header.stamp, nanoseconds)
+        marker.ns = ns
+        marker.id = marker_id
+        marker.action = Marker.ADD
+        marker.pose.orientation.w = 1.0
+        markers.append(marker)
+        return marker
+
+    clear = new('', 0)
+    clear.action = Marker.DELETEALL
+
+    room = new('room', 0)
+    room.type = Marker.LINE_STRIP
+    (x0, y0), (x1, y1) = world.room.lower, world.room.upper
+    room.points = [Point(x=x, y=y, z=0.0)
+                   for x, y in ((x0, y0), (x1, y0), (x1, y1), (x0, y1), (x0, y0))]
+    room.scale.x = 0.05
+    room.color = _color(0.2, 0.2, 0.2)
+
+    for i, obstacle in enumerate(world.obstacles):
+        marker = new('obstacles', i)
+        _flat_box(marker, obstacle.rect, _OBSTACLE_HEIGHT)
+        marker.color = _color(0.55, 0.27, 0.07)
+        label = new('obstacle_names', i)
+        label.type = Marker.TEXT_VIEW_FACING
+        label.text = obstacle.name
+        label.pose.position.x, label.pose.position.y = obstacle.rect.center
+        label.pose.position.z = _OBSTACLE_HEIGHT + 0.3
+        label.scale.z = 0.4
+        label.color = _color(1.0, 1.0, 1.0)
+
+    for i, patch in enumerate(world.slip_patches):
+        marker = new('slip_patches', i)
+        _flat_box(marker, patch.rect, 0.01)
+        marker.color = _color(0.1, 0.1, 0.1, 0.35)
+
+    start = new('start', 0)
+    start.type = Marker.CYLINDER
+    start.pose.position.x, start.pose.position.y = world.start
+    start.scale.x = start.scale.y = 2.0 * world.robot_radius
+    start.scale.z = 0.02
+    start.color = _color(0.1, 0.8, 0.1, 0.6)
+    return MarkerArray(markers=markers)
+
+
+def make_robot_marker(world: World, frame_id: str) -> Marker:
+    """The robot disc as a cylinder marker, to be moved with :func:`fill_robot_marker`."""
+    marker = Marker()
+    marker.header.frame_id = frame_id
+    marker.ns = 'robot'
+    marker.id = 0
+    marker.type = Marker.CYLINDER
+    marker.action = Marker.ADD
+    marker.pose.orientation.w = 1.0
+    marker.pose.position.z = 0.5 * _ROBOT_HEIGHT
+    marker.scale.x = marker.scale.y = 2.0 * world.robot_radius
+    marker.scale.z = _ROBOT_HEIGHT
+    marker.color = _color(0.1, 0.3, 0.9)
+    return marker
+
+
+def fill_robot_marker(marker: Marker, position: Sequence[float], nanoseconds: int) -> Marker:
+    """Move the robot marker to the robot's true position."""
+    set_stamp(marker.header.stamp, nanoseconds)
+    marker.pose.position.x = float(position[0])
+    marker.pose.position.y = float(position[1])
+    return marker
+

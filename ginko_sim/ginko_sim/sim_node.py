@@ -1,0 +1,391 @@
+"""ROS 2 node wrapping the simulator: configurations out, action commands in.
+
+Interface (all names absolute so remapping the node's namespace does not split the graph):
+
+- publishes ``/ginko/configuration`` (ginko_msgs/Configuration) after every action step and every
+  reset, and once at start (step 0); ``/ginko/executed_action`` (ginko_msgs/ExecutedAction) for
+  every command, ``success=false`` with a message for rejected ones (then no configuration
+  follows). Both reliable, keep last 1000, volatile: lock-step learning needs every reading.
+- subscribes ``/ginko/action_command`` (ginko_msgs/ActionCommand), reliable, keep last 1000.
+- services ``/ginko/sim/reset`` (Reset), ``/ginko/sim/get_world`` (GetWorld),
+  ``/ginko/sim/execute`` (ExecuteAction).
+- latched (transient local, reliable, depth 1) ``/ginko/world_markers``
+  (visualization_msgs/MarkerArray) and ``/ginko/robot_marker`` (visualization_msgs/Marker).
+
+Modes: ``lockstep`` (each command is one step and exactly one Configuration) and ``realtime``
+(a timer at ``rate_hz`` executes the held action; an empty action stops the robot).
+
+Exit codes: 0 on SIGINT or SIGTERM, 2 on a bad world file or parameter (one error line).
+"""
+from __future__ import annotations
+
+import os
+import sys
+from typing import Any, Sequence
+
+import rclpy
+from ginko_msgs.msg import ActionCommand, Configuration, ExecutedAction
+from ginko_msgs.srv import ExecuteAction, GetWorld, Reset
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.context import Context
+from rclpy.exceptions import ParameterException
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from visualization_msgs.msg import Marker, MarkerArray
+
+try:
+    from rclpy.experimental import EventsExecutor
+except ImportError:  # older rclpy
+    EventsExecutor = None
+
+from ginko_sim import conversions
+from ginko_sim.errors import (GinkoSimError, InvalidConfigurationError, InvalidParameterError,
+                              UnknownActionError)
+from ginko_sim.physics import Simulator
+from ginko_sim.world import load_world, resolve_world
+
+NODE_NAME = 'ginko_sim'
+CONFIGURATION_TOPIC = '/ginko/configuration'
+EXECUTED_ACTION_TOPIC = '/ginko/executed_action'
+ACTION_COMMAND_TOPIC = '/ginko/action_command'
+WORLD_MARKERS_TOPIC = '/ginko/world_markers'
+ROBOT_MARKER_TOPIC = '/ginko/robot_marker'
+RESET_SERVICE = '/ginko/sim/reset'
+GET_WORLD_SERVICE = '/ginko/sim/get_world'
+EXECUTE_SERVICE = '/ginko/sim/execute'
+MODES = ('lockstep', 'realtime')
+MAX_EXECUTE_REPEAT = 100_000
+EXIT_CONFIG_ERROR = 2
+
+#: Every reading matters for lock-step learning: reliable, deep enough for bursts.
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.VOLATILE)
+#: Latched: late joiners (RViz, Foxglove, recorders) get the last message.
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def _descriptor(description: str, *, floating: tuple[float, float] | None = None,
+                integer: tuple[int, int] | None = None) -> ParameterDescriptor:
+    descriptor = ParameterDescriptor(description=description, read_only=True)
+    if floating is not None:
+        descriptor.floating_point_range = [
+            FloatingPointRange(from_value=floating[0], to_value=floating[1], step=0.0)]
+    if integer is not None:
+        descriptor.integer_range = [IntegerRange(from_value=integer[0], to_value=integer[1],
+                                                 step=1)]
+    return descriptor
+
+
+#: name -> (default, descriptor). Read-only: the world is built once at start.
+PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
+    'world': ('default', _descriptor(
+        "World to simulate: a shipped world's name (default, noisy, ranges) or a YAML path.")),
+    'mode': ('lockstep', _descriptor(
+        'lockstep: each command is one step and one configuration, as fast as the graph goes; '
+        'realtime: a timer at rate_hz executes the last commanded action.')),
+    'rate_hz': (10.0, _descriptor('Action steps per second in realtime mode.',
+                                  floating=(0.1, 1000.0))),
+    'step_size': (0.0, _descriptor("Distance of one action step; 0 keeps the world's.",
+                                   floating=(0.0, 100.0))),
+    'seed': (-1, _descriptor("Seed of sensor noise and slip; -1 keeps the world's.",
+                             integer=(-1, 2**31 - 1))),
+    'noise_scale': (1.0, _descriptor(
+        "Multiplies every sensor's noise sigma of the world; 0 turns noise off.",
+        floating=(0.0, 100.0))),
+    'frame_id': ('world', _descriptor('Frame of configurations and markers.')),
+    'publish_markers': (True, _descriptor(
+        'Publish the latched world markers and the robot marker.')),
+    'marker_rate_hz': (10.0, _descriptor(
+        'Rate of the robot marker while it moves; 0 publishes it with every configuration.',
+        floating=(0.0, 1000.0))),
+}
+
+
+class SimNode(Node):
+    """The simulated robot as a node; every bad command is answered, none stops the node.
+
+    Raises WorldFileError or InvalidParameterError from the constructor when the world or a
+    parameter is unusable (``main`` turns those into exit code 2).
+    """
+
+    def __init__(self, *, node_name: str = NODE_NAME, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        try:
+            self._setup()
+        except BaseException:
+            self.destroy_node()
+            raise
+
+    # -- set-up ------------------------------------------------------------------------------
+
+    def _setup(self) -> None:
+        params = self._declare_parameters()
+        mode = params['mode']
+        if mode not in MODES:
+            raise InvalidParameterError(f'parameter mode: expected one of {list(MODES)}, '
+                                        f'got {mode!r}')
+        world = load_world(params['world'])
+        self._world_yaml = resolve_world(params['world']).read_text()
+        step_size = params['step_size'] or None
+        seed = None if params['seed'] < 0 else params['seed']
+        self._sim = Simulator(world, seed=seed, step_size=step_size,
+                              noise_scale=params['noise_scale'])
+        self._world = world
+        self._mode = mode
+        self._frame_id = params['frame_id']
+        self._names = world.sensor_names
+        self._action_index = {name: i for i, name in enumerate(world.action_names)}
+        self._step = 0
+        self._episode = 0
+        self._held: tuple[int, str, int, str] | None = None  # realtime: index, name, id, source
+        self._clock = self.get_clock()
+        self._config_msg = conversions.make_configuration(self._names, self._frame_id)
+        self._executed_msg = conversions.make_executed_action(self._frame_id)
+
+        self._config_pub = self.create_publisher(Configuration, CONFIGURATION_TOPIC, STREAM_QOS)
+        self._executed_pub = self.create_publisher(ExecutedAction, EXECUTED_ACTION_TOPIC,
+                                                   STREAM_QOS)
+        self._markers = bool(params['publish_markers'])
+        self._marker_every_step = self._markers and params['marker_rate_hz'] == 0.0
+        self._marker_dirty = True
+        if self._markers:
+            self._world_markers_pub = self.create_publisher(MarkerArray, WORLD_MARKERS_TOPIC,
+                                                            LATCHED_QOS)
+            self._robot_marker_pub = self.create_publisher(Marker, ROBOT_MARKER_TOPIC,
+                                                           LATCHED_QOS)
+            self._robot_marker = conversions.make_robot_marker(world, self._frame_id)
+            if not self._marker_every_step:
+                self.create_timer(1.0 / params['marker_rate_hz'], self._on_marker_timer)
+
+        self.create_subscription(ActionCommand, ACTION_COMMAND_TOPIC, self._on_command,
+                                 STREAM_QOS)
+        self.create_service(Reset, RESET_SERVICE, self._on_reset)
+        self.create_service(GetWorld, GET_WORLD_SERVICE, self._on_get_world)
+        self.create_service(ExecuteAction, EXECUTE_SERVICE, self._on_execute)
+        if mode == 'realtime':
+            self.create_timer(1.0 / params['rate_hz'], self._on_realtime_tick)
+
+        if self._markers:
+            self._world_markers_pub.publish(conversions.world_markers(
+                world, self._frame_id, self._clock.now().nanoseconds))
+        self._publish_configuration(self._clock.now().nanoseconds)
+        self.get_logger().info(
+            f'world {world.name!r} ({world.source}), mode {mode}, sensors {list(self._names)}, '
+            f'actions {list(world.action_names)}, step {self._sim.step_size}, '
+            f'seed {self._sim.seed}')
+
+    def _declare_parameters(self) -> dict[str, Any]:
+        """Declare every parameter once; bad overrides become InvalidParameterError."""
+        values: dict[str, Any] = {}
+        for name, (default, descriptor) in PARAMETERS.items():
+            try:
+                values[name] = self.declare_parameter(name, default, descriptor).value
+            except ParameterException as err:  # wrong type, out of range, ...
+                detail = ' '.join(str(err).split())
+                raise InvalidParameterError(f'parameter {name}: {detail}') from err
+        return values
+
+    # -- properties --------------------------------------------------------------------------
+
+    @property
+    def simulator(self) -> Simulator:
+        """The wrapped pure simulator."""
+        return self._sim
+
+    @property
+    def step_count(self) -> int:
+        """Action steps executed since start."""
+        return self._step
+
+    @property
+    def episode(self) -> int:
+        """Resets so far."""
+        return self._episode
+
+    # -- hot path ------------------------------------------------------------------------------
+
+    def _on_command(self, msg: ActionCommand) -> None:
+        """An ActionCommand: one step now (lock-step) or the new held action (real-time)."""
+        action = msg.action
+        index = self._action_index.get(action)
+        if index is None:
+            if action == '' and self._mode == 'realtime':
+                self._held = None  # stop
+                return
+            self._reject(action, msg.id, msg.source, self._unknown_action_message(action))
+            return
+        if self._mode == 'realtime':
+            self._held = (index, action, msg.id, msg.source)
+            return
+        self._execute(index, action, msg.id, msg.source)
+
+    def _execute(self, index: int, action: str, command_id: int, source: str) -> None:
+        """One action step: physics, then its Configuration, then its ExecutedAction."""
+        values = self._sim.step_index(index)
+        self._step += 1
+        now = self._clock.now().nanoseconds
+        self._publish_configuration(now, values)
+        self._executed_pub.publish(conversions.fill_executed_action(
+            self._executed_msg, step=self._step, episode=self._episode, action=action,
+            command_id=command_id, source=source, success=True, message='', nanoseconds=now))
+
+    def _publish_configuration(self, now: int, values: Sequence[float] | None = None) -> None:
+        if values is None:
+            values = self._sim.readings()
+        self._config_pub.publish(conversions.fill_configuration(
+            self._config_msg, step=self._step, values=values, episode=self._episode,
+            nanoseconds=now))
+        if self._markers:
+            if self._marker_every_step:
+                self._publish_robot_marker(now)
+            else:
+                self._marker_dirty = True
+
+    def _publish_robot_marker(self, now: int) -> None:
+        self._robot_marker_pub.publish(conversions.fill_robot_marker(
+            self._robot_marker, self._sim.position, now))
+        self._marker_dirty = False
+
+    def _on_marker_timer(self) -> None:
+        if self._marker_dirty:
+            self._publish_robot_marker(self._clock.now().nanoseconds)
+
+    def _on_realtime_tick(self) -> None:
+        held = self._held
+        if held is not None:
+            self._execute(*held)
+
+    # -- errors --------------------------------------------------------------------------------
+
+    def _unknown_action_message(self, action: str) -> str:
+        if action == '':
+            return (f'empty action: lock-step mode needs one of '
+                    f'{list(self._world.action_names)}')
+        return str(UnknownActionError(
+            f'unknown action {action!r}; world {self._world.name!r} has '
+            f'{list(self._world.action_names)}'))
+
+    def _reject(self, action: str, command_id: int, source: str, message: str) -> None:
+        """Answer a bad command with success=false; nothing moves and no configuration follows."""
+        self.get_logger().warning(f'rejected command {command_id} from {source!r}: {message}',
+                                  throttle_duration_sec=1.0)
+        self._executed_pub.publish(conversions.fill_executed_action(
+            self._executed_msg, step=self._step, episode=self._episode, action=action,
+            command_id=command_id, source=source, success=False, message=message,
+            nanoseconds=self._clock.now().nanoseconds))
+
+    # -- services ------------------------------------------------------------------------------
+
+    def _current_configuration(self, now: int) -> Configuration:
+        return conversions.configuration_msg(self._names, self._frame_id, step=self._step,
+                                             values=self._sim.readings(),
+                                             episode=self._episode, nanoseconds=now)
+
+    def _on_reset(self, request: Reset.Request, response: Reset.Response) -> Reset.Response:
+        """Reset to a configuration or the start; a new episode; the robot stops (real-time)."""
+        target = conversions.reset_target(request)
+        try:
+            self._sim.reset(target)
+        except InvalidConfigurationError as err:
+            self.get_logger().warning(f'rejected reset to {target}: {err}')
+            response.success = False
+            response.message = str(err)
+            response.configuration = self._current_configuration(
+                self._clock.now().nanoseconds)
+            return response
+        self._episode += 1
+        self._held = None
+        now = self._clock.now().nanoseconds
+        self._publish_configuration(now)
+        response.success = True
+        response.message = ''
+        response.configuration = self._current_configuration(now)
+        return response
+
+    def _on_get_world(self, request: GetWorld.Request,
+                      response: GetWorld.Response) -> GetWorld.Response:
+        response = conversions.fill_get_world(response, self._sim)
+        response.configuration = self._current_configuration(
+            self.get_clock().now().nanoseconds)
+        response.world_yaml = self._world_yaml
+        return response
+
+    def _on_execute(self, request: ExecuteAction.Request,
+                    response: ExecuteAction.Response) -> ExecuteAction.Response:
+        """Execute an action ``repeat`` times, publishing every step as a command would."""
+        action = request.action
+        index = self._action_index.get(action)
+        repeat = max(1, request.repeat)
+        message = ''
+        if index is None:
+            message = self._unknown_action_message(action)
+        elif repeat > MAX_EXECUTE_REPEAT:
+            message = f'repeat {repeat} is too large; at most {MAX_EXECUTE_REPEAT} per call'
+        if message:
+            self.get_logger().warning(f'rejected execute: {message}')
+            response.success = False
+            response.message = message
+        else:
+            for _ in range(repeat):
+                self._execute(index, action, 0, 'execute')  # type: ignore[arg-type]
+            response.success = True
+            response.message = ''
+        response.configuration = self._current_configuration(self._clock.now().nanoseconds)
+        return response
+
+
+def make_executor(context: Context) -> Executor:
+    """The fastest executor that works here: rclpy's EventsExecutor, else the single-threaded.
+
+    Measured on the lock-step path it is about 1.5-2x faster than SingleThreadedExecutor.
+    """
+    if EventsExecutor is not None and os.environ.get('GINKO_SIM_EXECUTOR', '') != 'single':
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def spin(node: Node) -> None:
+    """Spin one node until its context shuts down (SIGINT, SIGTERM).
+
+    A ``spin_once`` loop, not ``executor.spin()``: the EventsExecutor's ``spin()`` was seen
+    spinning at 100 % CPU without answering here.
+    """
+    executor = make_executor(node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok():
+            executor.spin_once(timeout_sec=0.5)
+    finally:
+        executor.remove_node(node)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    """Run the simulator node; 0 on SIGINT/SIGTERM, 2 on a bad world file or parameter."""
+    rclpy.init(args=list(args) if args is not None else None)
+    node: SimNode | None = None
+    code = 0
+    try:
+        node = SimNode()
+        spin(node)
+    except GinkoSimError as err:  # WorldFileError, InvalidParameterError: configuration
+        rclpy.logging.get_logger(NODE_NAME).error(' '.join(str(err).split()))
+        code = EXIT_CONFIG_ERROR
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 0
+    except Exception:
+        if rclpy.ok():
+            raise
+        code = 0  # a signal arrived while starting up: rclpy objects fail on a shut-down context
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

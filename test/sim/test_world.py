@@ -1,0 +1,214 @@
+"""World files: the paper's default world is a contract, and every bad key is named."""
+from __future__ import annotations
+
+import copy
+import math
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any, Callable
+
+import pytest
+import yaml
+
+from ginko_sim.errors import WorldFileError
+from ginko_sim.world import (Rect, World, available_worlds, load_world, resolve_world,
+                             worlds_directory)
+
+DEFAULT_YAML = Path(__file__).resolve().parents[2] / 'ginko_sim' / 'worlds' / 'default.yaml'
+
+
+def default_dict() -> dict[str, Any]:
+    return yaml.safe_load(DEFAULT_YAML.read_text())
+
+
+def test_default_world_is_the_papers_experiment() -> None:
+    world = load_world('default')
+    assert world.name == 'default'
+    assert world.room == Rect((0.0, 0.0), (10.0, 10.0))
+    assert [(o.name, o.rect) for o in world.obstacles] == [
+        ('A', Rect((3.0, 0.0), (4.0, 6.0))), ('B', Rect((6.0, 4.0), (7.0, 10.0)))]
+    assert world.robot_radius == 0.25
+    assert world.start == (1.0, 1.0)
+    assert world.sensor_names == ('x', 'y')
+    assert [(a.name, a.axis, a.sign) for a in world.actions] == [
+        ('move_left', 0, -1), ('move_right', 0, 1), ('move_up', 1, 1), ('move_down', 1, -1)]
+    assert world.step_size == 0.2
+    assert not world.has_noise
+    assert world.slip_patches == ()
+
+
+def test_shipped_worlds_are_default_noisy_and_ranges() -> None:
+    assert {'default', 'noisy', 'ranges'} <= set(available_worlds())
+    assert worlds_directory().is_dir()
+
+
+def test_noisy_world_has_noise_and_oil_on_the_default_geometry() -> None:
+    noisy, default = load_world('noisy'), load_world('default')
+    assert noisy.obstacles == default.obstacles and noisy.room == default.room
+    assert noisy.has_noise
+    assert noisy.slip_patches
+
+
+def test_ranges_world_adds_four_range_sensors() -> None:
+    world = load_world('ranges')
+    assert world.sensor_names == ('x', 'y', 'range_east', 'range_west', 'range_north',
+                                  'range_south')
+    ranges = {s.name: (s.axis, s.sign) for s in world.sensors if s.kind == 'range'}
+    assert ranges == {'range_east': (0, 1), 'range_west': (0, -1), 'range_north': (1, 1),
+                      'range_south': (1, -1)}
+
+
+def test_resolve_world_accepts_a_name_or_a_path(tmp_path: Path) -> None:
+    assert resolve_world('default').name == 'default.yaml'
+    copy_path = tmp_path / 'mine.yaml'
+    copy_path.write_text(DEFAULT_YAML.read_text())
+    assert resolve_world(str(copy_path)) == copy_path
+    assert load_world(copy_path).source == str(copy_path)
+
+
+def test_unknown_world_name_lists_the_shipped_worlds() -> None:
+    with pytest.raises(WorldFileError, match=r"'nowhere'.*default"):
+        load_world('nowhere')
+
+
+def test_missing_world_file_raises_world_file_error(tmp_path: Path) -> None:
+    with pytest.raises(WorldFileError, match='does not exist'):
+        load_world(tmp_path / 'absent.yaml')
+
+
+def test_invalid_yaml_raises_world_file_error_on_one_line(tmp_path: Path) -> None:
+    path = tmp_path / 'broken.yaml'
+    path.write_text('name: [unclosed\nroom: {\n')
+    with pytest.raises(WorldFileError, match='not valid YAML') as info:
+        load_world(path)
+    assert '\n' not in str(info.value)
+
+
+def test_world_file_is_read_with_safe_load(tmp_path: Path) -> None:
+    path = tmp_path / 'evil.yaml'
+    path.write_text("name: !!python/object/apply:os.system ['echo pwned']\n")
+    with pytest.raises(WorldFileError, match='not valid YAML'):
+        load_world(path)
+
+
+def _set(path: str, value: Any) -> Callable[[dict[str, Any]], None]:
+    """A mutation setting a dotted/indexed key of the default world's dict."""
+    def mutate(data: dict[str, Any]) -> None:
+        keys: list[Any] = []
+        for part in path.split('.'):
+            if '[' in part:
+                name, index = part[:-1].split('[')
+                keys += [name, int(index)]
+            else:
+                keys.append(part)
+        target: Any = data
+        for key in keys[:-1]:
+            target = target[key]
+        target[keys[-1]] = value
+    return mutate
+
+
+def _delete(key: str) -> Callable[[dict[str, Any]], None]:
+    def mutate(data: dict[str, Any]) -> None:
+        del data[key]
+    return mutate
+
+
+BAD_WORLDS = [
+    ('name', _set('name', ''), 'name'),
+    ('missing room', _delete('room'), 'room'),
+    ('room upper too short', _set('room.upper', [10.0]), 'room.upper'),
+    ('room inverted', _set('room.lower', [10.0, 0.0]), 'room'),
+    ('obstacle bound not a number', _set('obstacles[0].lower', ['a', 0.0]),
+     'obstacles[0].lower[0]'),
+    ('obstacle outside room', _set('obstacles[1].upper', [7.0, 11.0]), 'obstacles[1]'),
+    ('duplicate obstacle', _set('obstacles[1].name', 'A'), 'obstacles[1].name'),
+    ('obstacle inverted', _set('obstacles[0].upper', [2.0, 6.0]), 'obstacles[0]'),
+    ('negative radius', _set('robot.radius', -0.25), 'robot.radius'),
+    ('boolean radius', _set('robot.radius', True), 'robot.radius'),
+    ('huge radius', _set('robot.radius', 6.0), 'robot.radius'),
+    ('start in obstacle', _set('robot.start', [3.5, 1.0]), 'robot.start'),
+    ('start outside room', _set('robot.start', [0.1, 1.0]), 'robot.start'),
+    ('start NaN', _set('robot.start', [math.nan, 1.0]), 'robot.start[0]'),
+    ('unknown robot key', _set('robot.speed', 3), 'robot.speed'),
+    ('no actions', _set('actions', {}), 'actions'),
+    ('bad axis', _set('actions.move_left.axis', 'z'), 'actions.move_left.axis'),
+    ('bad sign', _set('actions.move_left.sign', 2), 'actions.move_left.sign'),
+    ('zero step', _set('step_size', 0), 'step_size'),
+    ('text step', _set('step_size', 'big'), 'step_size'),
+    ('infinite step', _set('step_size', math.inf), 'step_size'),
+    ('bad sensor type', _set('sensors[0].type', 'lidar'), 'sensors[0].type'),
+    ('no y sensor', _set('sensors', [{'name': 'x', 'type': 'position', 'axis': 'x'}]),
+     'sensors'),
+    ('duplicate sensor', _set('sensors[1].name', 'x'), 'sensors[1].name'),
+    ('bad range direction',
+     _set('sensors', [{'name': 'x', 'type': 'position', 'axis': 'x'},
+                      {'name': 'y', 'type': 'position', 'axis': 'y'},
+                      {'name': 'r', 'type': 'range', 'direction': 'up'}]),
+     'sensors[2].direction'),
+    ('noise of unknown sensor', _set('noise', {'z': 0.1}), 'noise.z'),
+    ('negative noise', _set('noise', {'x': -0.1}), 'noise.x'),
+    ('inverted slip progress',
+     _set('slip_patches', [{'name': 'oil', 'lower': [4, 1], 'upper': [6, 3],
+                            'progress': [1.0, 0.5]}]), 'slip_patches[0].progress'),
+    ('negative drift',
+     _set('slip_patches', [{'name': 'oil', 'lower': [4, 1], 'upper': [6, 3],
+                            'drift_sigma': -1}]), 'slip_patches[0].drift_sigma'),
+    ('negative seed', _set('seed', -1), 'seed'),
+    ('unknown top-level key', _set('colour', 'red'), 'colour'),
+]
+
+
+@pytest.mark.parametrize('mutate,key', [(m, k) for _, m, k in BAD_WORLDS],
+                         ids=[name for name, _, _ in BAD_WORLDS])
+def test_bad_world_value_raises_world_file_error_naming_the_key(
+        tmp_path: Path, mutate: Callable[[dict[str, Any]], None], key: str) -> None:
+    data = copy.deepcopy(default_dict())
+    mutate(data)
+    path = tmp_path / 'bad.yaml'
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(WorldFileError) as info:
+        load_world(path)
+    message = str(info.value)
+    assert f': {key}: ' in message, message
+    assert str(path) in message
+
+
+@pytest.mark.parametrize('text,expected', [('', 'empty'), ('- 1\n- 2\n', 'expected a mapping')])
+def test_world_file_must_be_a_mapping(tmp_path: Path, text: str, expected: str) -> None:
+    path = tmp_path / 'bad.yaml'
+    path.write_text(text)
+    with pytest.raises(WorldFileError, match=expected):
+        load_world(path)
+
+
+def test_world_is_frozen() -> None:
+    world = load_world('default')
+    with pytest.raises(AttributeError):
+        world.step_size = 1.0  # type: ignore[misc]
+
+
+def test_from_dict_defaults_sensors_noise_and_step() -> None:
+    data = default_dict()
+    for key in ('sensors', 'step_size', 'seed'):
+        data.pop(key)
+    world = World.from_dict(data)
+    assert world.sensor_names == ('x', 'y') and world.step_size == 0.2 and world.seed == 0
+
+
+def test_core_modules_do_not_import_rclpy_or_messages() -> None:
+    code = ('import sys, ginko_sim.physics, ginko_sim.world, ginko_sim.errors; '
+            "bad = [m for m in ('rclpy', 'ginko_msgs') if m in sys.modules]; "
+            'assert not bad, bad')
+    subprocess.run([sys.executable, '-c', code], check=True)
+
+
+def test_module_examples_run() -> None:
+    import doctest
+
+    import ginko_sim.physics
+    import ginko_sim.world
+
+    for module in (ginko_sim.world, ginko_sim.physics):
+        assert doctest.testmod(module).failed == 0, module.__name__
