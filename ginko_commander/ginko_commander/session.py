@@ -223,6 +223,8 @@ class GinkoSession:
                     self.events.append(line)
                 continue
             node.restarts += 1
+            if node.name == 'ginko_recorder':
+                node.parameters['append'] = True  # continue the bag in a new split file
             self._launch(node)
             line = (f'{node.name} exited with code {rc}; restarted '
                     f'(restart {node.restarts} of {self.max_restarts})')

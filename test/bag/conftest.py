@@ -1,0 +1,132 @@
+"""Fixtures for the bag tests: bags written offline, and a recorder process with a test graph."""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+from typing import Any, Callable, Iterator
+
+import pytest
+
+CONFIGURATION = 'ginko_msgs/msg/Configuration'
+MARKER_ARRAY = 'visualization_msgs/msg/MarkerArray'
+
+
+class RecorderProcess:
+    """A ``python -m ginko_bag.recorder_node`` child; stopped by PID, never by name."""
+
+    def __init__(self, popen: subprocess.Popen[str], output: Path) -> None:
+        self.popen = popen
+        self.output = output
+
+    def stop(self, sig: int = signal.SIGTERM, timeout: float = 10.0) -> int:
+        """Send ``sig`` and wait for the exit code."""
+        if self.popen.poll() is None:
+            os.kill(self.popen.pid, sig)
+        return self.popen.wait(timeout=timeout)
+
+    def output_text(self) -> str:
+        """stdout and stderr after exit."""
+        out, err = self.popen.communicate(timeout=5)
+        return (out or '') + (err or '')
+
+
+@pytest.fixture
+def start_recorder(ros_env: dict[str, str], python: str,
+                   tmp_path: Path) -> Iterator[Callable[..., RecorderProcess]]:
+    """Start the recorder node on this test's domain; kills it at teardown if still running."""
+    started: list[RecorderProcess] = []
+
+    def start(name: str = 'run', **params: Any) -> RecorderProcess:
+        output = tmp_path / name
+        args = [python, '-m', 'ginko_bag.recorder_node', '--ros-args',
+                '-p', f'output:={output}', '-p', 'status_period:=0.1', '-p', 'poll_period:=0.1']
+        for key, value in params.items():
+            args += ['-p', f'{key}:={value}']
+        popen = subprocess.Popen(args, env=ros_env, stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
+        process = RecorderProcess(popen, output)
+        started.append(process)
+        return process
+
+    yield start
+    for process in started:
+        if process.popen.poll() is None:
+            os.kill(process.popen.pid, signal.SIGKILL)
+            process.popen.wait(timeout=10)
+
+
+class Graph:
+    """An in-test rclpy node on a private context and the test's domain."""
+
+    def __init__(self, domain: int) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node('ginko_bag_test_graph', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, condition: Callable[[], bool], timeout: float, what: str) -> None:
+        """Spin until ``condition()``; fail the test with ``what`` after ``timeout`` s."""
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if time.monotonic() > deadline:
+                pytest.fail(f'timed out after {timeout} s waiting for {what}')
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def graph(ros_domain: int, monkeypatch: pytest.MonkeyPatch) -> Iterator[Graph]:
+    """A test node on the same private domain as ``ros_env``, localhost discovery only."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(ros_domain))
+    g = Graph(ros_domain)
+    yield g
+    g.close()
+
+
+@pytest.fixture(scope='session')
+def typestore() -> Any:
+    """A rosbags typestore with Jazzy's types plus ginko_msgs, built from the installed .msg."""
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    from ginko_bag.schemas import message_definition
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg(message_definition(CONFIGURATION).text, CONFIGURATION))
+    return store
+
+
+@pytest.fixture(scope='session')
+def configuration_cdr(typestore: Any) -> Callable[[int], bytes]:
+    """Serialize a ginko_msgs/msg/Configuration with ``step`` and ``values = [step, -step]``."""
+    import numpy as np
+
+    header = typestore.types['std_msgs/msg/Header']
+    stamp = typestore.types['builtin_interfaces/msg/Time']
+    cls = typestore.types[CONFIGURATION]
+
+    def make(step: int) -> bytes:
+        msg = cls(header=header(stamp=stamp(sec=step, nanosec=0), frame_id='world'), step=step,
+                  names=['x', 'y'], values=np.array([float(step), -float(step)]), episode=1)
+        return bytes(typestore.serialize_cdr(msg, CONFIGURATION))
+
+    return make
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """rosbags' parser dependency (lark) imports deprecated re modules; not our concern here."""
+    config.addinivalue_line('filterwarnings', 'ignore::DeprecationWarning:lark.*')
