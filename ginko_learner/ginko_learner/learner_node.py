@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 import rclpy
-from ginko_msgs.msg import Configuration, ExecutedAction, LearnerStatus
+from ginko_msgs.msg import Configuration, ExecutedAction, Experience, LearnerStatus
 from ginko_msgs.msg import Model as ModelMsg
 from ginko_msgs.srv import Classify, GetModel, Relearn
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -120,6 +120,8 @@ class LearnerNode(Node):
         self._model_pub = self.create_publisher(ModelMsg, '/ginko/model', LATCHED_QOS)
         self._marker_pub = self.create_publisher(MarkerArray, '/ginko/region_markers',
                                                  LATCHED_QOS)
+        self._misclassified_pub = self.create_publisher(
+            Experience, '/ginko/learner/misclassified', QoSProfile(depth=100))
         self._status_pub = self.create_publisher(LearnerStatus, '/ginko/learner/status',
                                                  QoSProfile(depth=10))
         # The learner's own parameters and initial model, latched: a recorded bag carries them,
@@ -162,13 +164,26 @@ class LearnerNode(Node):
     def _learn(self, experiences) -> None:
         for exp in experiences:
             try:
-                self.memory.observe(exp.before, exp.action, exp.after)
+                observation = self.memory.observe(exp.before, exp.action, exp.after)
             except GinkoError as err:
                 self.get_logger().warning(f'experience at step {exp.step} not learned: {err}')
                 continue
+            if observation.misclassified:
+                self._publish_misclassified(exp, observation)
             if self._journal is not None:
                 self._journal.append(exp)
             self._last_step, self._last_episode = exp.step, exp.episode
+
+    def _publish_misclassified(self, exp, observation) -> None:
+        """A datum that contradicted its region (rare once learned): for the monitors."""
+        msg = Experience(action=exp.action, behaviour=list(observation.observed))
+        msg.before.step, msg.before.episode = exp.step - 1, exp.episode
+        msg.before.names = self._sensor_names
+        msg.before.values = list(exp.before)
+        msg.after.step, msg.after.episode = exp.step, exp.episode
+        msg.after.names = self._sensor_names
+        msg.after.values = list(exp.after)
+        self._misclassified_pub.publish(msg)
 
     # --- periodic: acknowledge, publish ------------------------------------------------------
     def _tick(self) -> None:

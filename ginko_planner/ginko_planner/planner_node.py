@@ -1,26 +1,39 @@
-"""planner_node: GINKO's OQB planner as a ROS 2 node.
+"""planner_node: GINKO's OQB planner and performance element as a ROS 2 node.
 
 Serves /ginko/plan (ginko_msgs/srv/Plan) on the newest model the learner latched on /ginko/model,
-from a given start or the robot's current configuration (/ginko/configuration).
+from a given start or the robot's current configuration (/ginko/configuration), and the action
+/ginko/navigate (ginko_msgs/action/NavigateToRegion): plan, execute monitored actions in
+lock-step through the simulator, patch plans reactively, explore (or ask for assistance on
+/ginko/assistance/request, answered through /ginko/assist) when planning fails, and plan again
+on what the learner learned meanwhile. Plans being executed are latched on /ginko/active_plan.
 """
 from __future__ import annotations
 
+import itertools
 import math
 import sys
+import threading
 import time
 
 import rclpy
-from ginko_msgs.msg import Configuration
+from ginko_msgs.action import NavigateToRegion
+from ginko_msgs.msg import (ActionCommand, ActivePlan, AssistanceRequest, Configuration,
+                            ExecutedAction, LearnerStatus)
 from ginko_msgs.msg import Model as ModelMsg
+from ginko_msgs.srv import Assist, GetModel, GetWorld
 from ginko_msgs.srv import Plan as PlanSrv
-from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.action import ActionServer, CancelResponse, GoalResponse
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ginko_learner.conversions import model_from_msg
+from ginko_learner.box import Box
+from ginko_learner.conversions import box_to_msg, model_from_msg
 from ginko_learner.errors import GinkoError
 from ginko_planner.conversions import plan_to_msgs
+from ginko_planner.navigation import NavigationLimits, Navigator
 from ginko_planner.oqb import PlanningModel, goal_box, plan
 
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
@@ -29,6 +42,24 @@ LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
 STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         depth=100)
 COSTS = ('steps', 'expected_steps')
+
+
+class NavigationAborted(Exception):
+    """The world stopped answering or rejected an action: the task ends unsuccessfully."""
+
+
+class _PublishingNavigator(Navigator):
+    """A Navigator that reports every plan it makes (first plans and patches)."""
+
+    def __init__(self, *args, on_plan=None, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._on_plan = on_plan
+
+    def _plan(self, start, target):
+        result = super()._plan(start, target)
+        if self._on_plan is not None:
+            self._on_plan(result, target)
+        return result
 
 
 class PlannerNode(Node):
@@ -45,6 +76,22 @@ class PlannerNode(Node):
         self.declare_parameter('cost', 'steps', ParameterDescriptor(
             description='steps (fewest plan steps, the paper) or expected_steps '
                         '(fewest action steps, from the regions\' mean change)'))
+        self.declare_parameter('max_steps', 4000, ParameterDescriptor(
+            description='most action steps of one navigation when the goal says 0',
+            integer_range=[IntegerRange(from_value=1, to_value=100_000_000, step=1)]))
+        self.declare_parameter('max_replans', 400, ParameterDescriptor(
+            description='most plans and patch plans of one navigation when the goal says 0',
+            integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)]))
+        self.declare_parameter('max_explore_steps', 150, ParameterDescriptor(
+            description='most steps of one exploration when the goal says 0',
+            integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)]))
+        self.declare_parameter('seed', 0, ParameterDescriptor(description='exploration seed'))
+        self.declare_parameter('step_timeout', 5.0, ParameterDescriptor(
+            description='seconds to wait for the simulator to execute one action',
+            floating_point_range=[FloatingPointRange(from_value=0.01, to_value=3600.0)]))
+        self.declare_parameter('assistance_timeout', 60.0, ParameterDescriptor(
+            description='seconds to wait for a human answer on /ginko/assist',
+            floating_point_range=[FloatingPointRange(from_value=0.0, to_value=86400.0)]))
         cost = self.get_parameter('cost').value
         if cost not in COSTS:
             raise GinkoError(f'parameter cost must be one of {COSTS}, got {cost!r}')
@@ -52,16 +99,49 @@ class PlannerNode(Node):
         self._planning_model: PlanningModel | None = None
         self._configuration: list[float] | None = None
         self.create_subscription(ModelMsg, '/ginko/model', self._on_model, LATCHED_QOS)
-        self.create_subscription(Configuration, '/ginko/configuration', self._on_configuration,
-                                 STREAM_QOS)
         self.create_service(PlanSrv, '/ginko/plan', self._plan)
+
+        # Navigation: the action's execute callback blocks its own thread for the whole task
+        # while the stream callbacks (their own group) keep the world's answers coming.
+        self._stream_group = MutuallyExclusiveCallbackGroup()
+        self._client_group = MutuallyExclusiveCallbackGroup()
+        self._nav_lock = threading.Lock()
+        self._executed = threading.Condition()
+        self._last_executed: ExecutedAction | None = None
+        self._configs: dict[int, list[float]] = {}
+        self._learner_step = -1
+        self._command_ids = itertools.count(1)
+        self._command_pub = self.create_publisher(ActionCommand, '/ginko/action_command',
+                                                  STREAM_QOS)
+        self.create_subscription(ExecutedAction, '/ginko/executed_action', self._on_executed,
+                                 STREAM_QOS, callback_group=self._stream_group)
+        self.create_subscription(Configuration, '/ginko/configuration', self._on_config_step,
+                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+                                 callback_group=self._stream_group)
+        self.create_subscription(LearnerStatus, '/ginko/learner/status', self._on_status, 10,
+                                 callback_group=self._stream_group)
+        self._get_model = self.create_client(GetModel, '/ginko/get_model',
+                                             callback_group=self._client_group)
+        self._get_world = self.create_client(GetWorld, '/ginko/sim/get_world',
+                                             callback_group=self._client_group)
+        self._active_plan_pub = self.create_publisher(ActivePlan, '/ginko/active_plan',
+                                                      LATCHED_QOS)
+        self._assist_pub = self.create_publisher(AssistanceRequest,
+                                                 '/ginko/assistance/request', LATCHED_QOS)
+        self.create_service(Assist, '/ginko/assist', self._on_assist,
+                            callback_group=self._stream_group)
+        self._assist_answer: list[str] | None = None
+        self._assist_event = threading.Event()
+        self._assist_id = 0
+        self._plan_ids = itertools.count(1)
+        self._action_server = ActionServer(
+            self, NavigateToRegion, '/ginko/navigate', self._navigate,
+            goal_callback=self._accept_goal, cancel_callback=lambda _: CancelResponse.ACCEPT,
+            callback_group=ReentrantCallbackGroup())
 
     def _on_model(self, msg: ModelMsg) -> None:
         self._model_msg = msg
         self._planning_model = None  # built on the next request: most models are never used
-
-    def _on_configuration(self, msg: Configuration) -> None:
-        self._configuration = list(msg.values)
 
     def planning_model(self) -> PlanningModel | None:
         if self._planning_model is None and self._model_msg is not None:
@@ -116,13 +196,219 @@ class PlannerNode(Node):
         response.nodes_expanded = int(result.nodes_expanded)
         return response
 
+    # --- navigation ---------------------------------------------------------------------------
+    def _on_executed(self, msg: ExecutedAction) -> None:
+        if msg.source != 'planner':
+            return
+        with self._executed:
+            self._last_executed = msg
+            self._executed.notify_all()
+
+    def _on_config_step(self, msg: Configuration) -> None:
+        with self._executed:
+            self._configs[msg.step] = list(msg.values)
+            if len(self._configs) > 64:
+                self._configs.pop(min(self._configs))
+            self._configuration = list(msg.values)
+
+    def _on_status(self, msg: LearnerStatus) -> None:
+        with self._executed:
+            self._learner_step = msg.last_step
+            self._executed.notify_all()
+
+    def _accept_goal(self, goal) -> GoalResponse:
+        # Goals are validated in the task itself, so a bad one ends with a message saying why.
+        if self._nav_lock.locked():
+            self.get_logger().warning('navigation goal rejected: another one is running')
+            return GoalResponse.REJECT
+        return GoalResponse.ACCEPT
+
+    def _call(self, client, request, timeout: float = 10.0):
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise NavigationAborted(f'{client.srv_name} is not available')
+        future = client.call_async(request)
+        done = threading.Event()
+        future.add_done_callback(lambda _: done.set())
+        if not done.wait(timeout):
+            raise NavigationAborted(f'{client.srv_name} did not answer in {timeout:.0f} s')
+        return future.result()
+
+    def world_step(self, action: str) -> list[float]:
+        """Execute one action in lock-step: command, wait for the simulator's answer."""
+        command = ActionCommand(action=action, id=next(self._command_ids), source='planner')
+        command.header.stamp = self.get_clock().now().to_msg()
+        timeout = self.get_parameter('step_timeout').value
+        with self._executed:
+            self._command_pub.publish(command)
+            ok = self._executed.wait_for(
+                lambda: self._last_executed is not None
+                and self._last_executed.command_id == command.id, timeout)
+            if not ok:
+                raise NavigationAborted(f'the simulator did not execute {action} in {timeout} s')
+            executed = self._last_executed
+            if not executed.success:
+                raise NavigationAborted(f'the simulator rejected {action}: {executed.message}')
+            self._executed.wait_for(lambda: executed.step in self._configs, timeout)
+            self._nav_step = executed.step
+            return list(self._configs[executed.step])
+
+    def model_for_navigation(self):
+        """The learner's model once it learned every step this task took (one service call)."""
+        step = getattr(self, '_nav_step', -1)
+        with self._executed:
+            self._executed.wait_for(lambda: self._learner_step >= step, 2.0)
+        response = self._call(self._get_model, GetModel.Request())
+        if not response.success:
+            raise NavigationAborted(f'the learner gave no model: {response.message}')
+        self._model_msg = response.model
+        self._planning_model = None
+        return model_from_msg(response.model)
+
+    def _publish_plan(self, result, target, goal: Box, revision: int) -> None:
+        msg = ActivePlan(plan_id=self._plan_id, revision=revision, goal=box_to_msg(goal),
+                         steps=plan_to_msgs(result), index=0, active=True)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._active_plan_pub.publish(msg)
+
+    def _on_assist(self, request: Assist.Request, response: Assist.Response):
+        if self._assist_id == 0:
+            response.success, response.message = False, 'no assistance request is open'
+            return response
+        if request.request_id not in (0, self._assist_id):
+            response.success = False
+            response.message = f'request {request.request_id} is not open; {self._assist_id} is'
+            return response
+        if request.repeats and len(request.repeats) != len(request.actions):
+            response.success = False
+            response.message = (f'repeats needs one count per action: {len(request.actions)} '
+                                f'actions, {len(request.repeats)} repeats')
+            return response
+        unknown = [a for a in request.actions if a not in self._actions]
+        if unknown:
+            response.success = False
+            response.message = f'unknown actions {unknown}; actions are {self._actions}'
+            return response
+        repeats = list(request.repeats) or [1] * len(request.actions)
+        self._assist_answer = [a for a, n in zip(request.actions, repeats) for _ in range(n)]
+        self._assist_event.set()
+        response.success = True
+        response.message = f'{len(self._assist_answer)} steps to try'
+        return response
+
+    def _ask_assistance(self, request) -> list[str] | None:
+        timeout = self.get_parameter('assistance_timeout').value
+        self._assist_id += 1
+        self._assist_answer = None
+        self._assist_event.clear()
+        msg = AssistanceRequest(request_id=self._assist_id,
+                                configuration=list(request.configuration),
+                                goal_lower=list(request.goal.lower),
+                                goal_upper=list(request.goal.upper),
+                                actions=list(request.actions), reason=request.reason)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._assist_pub.publish(msg)
+        self.get_logger().info(f'asked for assistance (request {self._assist_id}): '
+                               f'{request.reason}')
+        self._assist_event.wait(timeout)
+        return self._assist_answer
+
+    def _navigate(self, goal_handle):
+        request = goal_handle.request
+        result = NavigateToRegion.Result()
+        with self._nav_lock:
+            try:
+                return self._run_navigation(goal_handle, request, result)
+            except (GinkoError, NavigationAborted) as err:
+                result.success, result.message = False, str(err)
+            except (TypeError, ValueError, OverflowError) as err:
+                result.success, result.message = False, f'invalid goal: {err}'
+            finally:
+                self._plan_id = getattr(self, '_plan_id', 0)
+                done = ActivePlan(plan_id=self._plan_id, active=False)
+                done.header.stamp = self.get_clock().now().to_msg()
+                self._active_plan_pub.publish(done)
+            goal_handle.abort()
+            return result
+
+    def _run_navigation(self, goal_handle, request, result):
+        world = self._call(self._get_world, GetWorld.Request())
+        self._actions = list(world.actions)
+        dim = len(world.sensor_names)
+        if len(request.goal_lower) != dim or len(request.goal_upper) != dim:
+            raise GinkoError(
+                f'goal_lower and goal_upper need {dim} values, one per sensor '
+                f'{list(world.sensor_names)}; got {len(request.goal_lower)} and '
+                f'{len(request.goal_upper)}')
+        goal = goal_box(request.goal_lower, request.goal_upper)
+        start = list(world.configuration.values)
+        p = self.get_parameter
+        limits = NavigationLimits(
+            max_steps=request.max_steps or p('max_steps').value,
+            max_replans=request.max_replans or p('max_replans').value,
+            max_explore_steps=request.max_explore_steps or p('max_explore_steps').value)
+        self._plan_id = next(self._plan_ids)
+        revisions = itertools.count()
+        feedback = NavigateToRegion.Feedback()
+
+        def on_feedback(fb) -> None:
+            feedback.configuration = list(fb.configuration)
+            feedback.plan_index = fb.plan_index
+            feedback.plan_length = fb.plan_length
+            feedback.action = fb.action
+            feedback.steps_taken = fb.steps_taken
+            feedback.patch_plans = fb.patch_plans
+            feedback.phase = fb.phase.value
+            goal_handle.publish_feedback(feedback)
+
+        learner = _RemoteLearner(self)
+        navigator = _PublishingNavigator(
+            self.world_step, learner, limits=limits, cost=p('cost').value,
+            max_depth=p('max_depth').value, seed=p('seed').value + self._plan_id,
+            ask_assistance=self._ask_assistance if request.ask_for_assistance else None,
+            feedback=on_feedback, cancelled=lambda: goal_handle.is_cancel_requested,
+            on_plan=lambda plan_, target: self._publish_plan(plan_, target, goal,
+                                                             next(revisions)))
+        outcome = navigator.navigate(start, goal)
+        result.success = outcome.success
+        result.message = outcome.message
+        result.steps_taken = outcome.steps_taken
+        result.patch_plans = outcome.patch_plans
+        result.relearns = outcome.relearns
+        result.replans = outcome.replans
+        result.explore_steps = outcome.explore_steps
+        result.final_configuration = [float(v) for v in outcome.final_configuration]
+        if goal_handle.is_cancel_requested:
+            goal_handle.canceled()
+        elif outcome.success:
+            goal_handle.succeed()
+        else:
+            goal_handle.abort()
+        return result
+
+
+class _RemoteLearner:
+    """The learner node as navigation sees it: it learns from the topics by itself, so
+    ``observe`` has nothing to do; ``model`` fetches the model that includes every step."""
+
+    def __init__(self, node: PlannerNode) -> None:
+        self._node = node
+        self.version = None
+
+    def observe(self, before, action, after) -> None:
+        return None
+
+    def model(self):
+        model = self._node.model_for_navigation()
+        self.version = self._node._model_msg.version
+        return model
+
 
 def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args)
     node = None
     try:
         node = PlannerNode()
-        executor = SingleThreadedExecutor()
+        executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)

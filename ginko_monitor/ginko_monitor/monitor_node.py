@@ -1,0 +1,174 @@
+"""monitor_node: GINKO's plan monitors on the live configuration stream.
+
+Follows the plan being executed (latched /ginko/active_plan) with the simple monitor of the paper
+on every configuration (/ginko/configuration): it reports when the goal is reached, when the
+next region is entered and when the current OQB is left prematurely; on a premature exit the
+reactive monitor asks /ginko/plan for a patch plan from the current configuration to the next
+OQB of the original plan and publishes it (/ginko/monitor/patch_plan). It also reports every
+datum the learner found misclassified (/ginko/learner/misclassified). Events go to
+/ginko/monitor/events (ginko_msgs/msg/MonitorEvent), one message each.
+
+The navigation action executes its plans with the same pure monitors in-process (one round
+trip per step); this node is the graph-level view of them, for users, tools and the bag.
+"""
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass
+
+import rclpy
+from ginko_msgs.msg import ActivePlan, Configuration, Experience, MonitorEvent
+from ginko_msgs.srv import Plan as PlanSrv
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from ginko_learner.box import Box
+from ginko_learner.errors import GinkoError
+from ginko_monitor.monitors import MonitorEvent as Event
+from ginko_monitor.monitors import SimpleMonitor
+from ginko_planner.oqb import PlanStep
+
+STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                        depth=1000)
+LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST, depth=1,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    steps: tuple[PlanStep, ...]
+
+
+def _box(msg) -> Box:
+    return Box(tuple(msg.lower), tuple(msg.upper))
+
+
+def plan_from_msg(msg: ActivePlan) -> tuple[_Plan, Box]:
+    """The monitors' view of an ActivePlan message."""
+    steps = tuple(PlanStep(action=s.action, oqb=_box(s.oqb),
+                           expected_behaviour=tuple(s.expected_behaviour),
+                           next_region=_box(s.next_region), region_id=s.region_id,
+                           expected_steps=s.expected_steps) for s in msg.steps)
+    return _Plan(steps), _box(msg.goal)
+
+
+class MonitorNode(Node):
+    """Thin ROS wrapper of SimpleMonitor (and the reactive monitor's patch request)."""
+
+    def __init__(self) -> None:
+        super().__init__('ginko_monitor')
+        self._monitor = SimpleMonitor()
+        self._plan: _Plan | None = None
+        self._goal: Box | None = None
+        self._plan_msg: ActivePlan | None = None
+        self._index = 0
+        self._exited = False
+        self._events = self.create_publisher(MonitorEvent, '/ginko/monitor/events',
+                                             QoSProfile(depth=100))
+        self._patch_pub = self.create_publisher(ActivePlan, '/ginko/monitor/patch_plan',
+                                                LATCHED_QOS)
+        self._plan_client = self.create_client(PlanSrv, '/ginko/plan')
+        self.create_subscription(ActivePlan, '/ginko/active_plan', self._on_plan, LATCHED_QOS)
+        self.create_subscription(Configuration, '/ginko/configuration', self._on_configuration,
+                                 STREAM_QOS)
+        self.create_subscription(Experience, '/ginko/learner/misclassified',
+                                 self._on_misclassified, QoSProfile(depth=100))
+        self.counts = {e.value: 0 for e in Event}
+        self.counts['misclassified'] = 0
+
+    def _emit(self, kind: str, step: int, configuration, message: str, action: str = '') -> None:
+        msg = MonitorEvent(kind=kind, step=step, plan_index=self._index, action=action,
+                           configuration=[float(v) for v in configuration], message=message)
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self._events.publish(msg)
+        self.counts[kind] = self.counts.get(kind, 0) + 1
+
+    def _on_plan(self, msg: ActivePlan) -> None:
+        if not msg.active or not msg.steps:
+            self._plan = self._goal = None
+            return
+        try:
+            self._plan, self._goal = plan_from_msg(msg)
+        except GinkoError as err:
+            self.get_logger().warning(f'ignoring a malformed active plan: {err}')
+            self._plan = self._goal = None
+            return
+        self._plan_msg = msg
+        self._index = 0
+        self._exited = False
+
+    def _on_configuration(self, msg: Configuration) -> None:
+        if self._plan is None or self._goal is None:
+            return
+        try:
+            result = self._monitor.check(self._plan, self._goal, self._index, msg.values)
+        except GinkoError as err:
+            self.get_logger().warning(f'configuration not monitored: {err}', once=True)
+            return
+        steps = self._plan.steps
+        action = steps[min(self._index, len(steps) - 1)].action
+        if result.event is Event.GOAL_REACHED:
+            self._emit('goal_reached', msg.step, msg.values, result.message, action)
+            self._plan = None
+        elif result.event is Event.NEXT_REGION:
+            self._index = result.index
+            self._emit('next_region', msg.step, msg.values, result.message, action)
+        elif result.event is Event.PREMATURE_EXIT and not self._exited:
+            self._exited = True  # once per plan revision: the planner patches or replans
+            self._emit('premature_exit', msg.step, msg.values, result.message, action)
+            self._request_patch(list(msg.values), msg.step)
+
+    def _request_patch(self, configuration: list[float], step: int) -> None:
+        """The reactive monitor: a patch plan to the next OQB of the original plan."""
+        steps = self._plan.steps
+        nxt = steps[self._index + 1].oqb if self._index + 1 < len(steps) else self._goal
+        if not self._plan_client.service_is_ready():
+            return
+        request = PlanSrv.Request(goal_lower=list(nxt.lower), goal_upper=list(nxt.upper),
+                                  start=configuration)
+        base = self._plan_msg
+
+        def done(future) -> None:
+            response = future.result()
+            if response is None or not response.success:
+                why = response.message if response is not None else 'no answer'
+                self._emit('plan_failed', step, configuration, f'no patch plan: {why}')
+                return
+            patch = ActivePlan(plan_id=base.plan_id, revision=base.revision + 1,
+                               goal=base.goal, index=0, active=True,
+                               steps=list(response.steps) + list(base.steps[self._index + 1:]))
+            patch.header.stamp = self.get_clock().now().to_msg()
+            self._patch_pub.publish(patch)
+            self._emit('patch_plan', step, configuration,
+                       f'patch plan of {len(response.steps)} steps to the next OQB')
+
+        self._plan_client.call_async(request).add_done_callback(done)
+
+    def _on_misclassified(self, msg: Experience) -> None:
+        self._emit('misclassified', msg.after.step, msg.before.values,
+                   f'{msg.action} showed {list(msg.behaviour)} where its region predicted '
+                   'otherwise', msg.action)
+
+
+def main(args: list[str] | None = None) -> int:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = MonitorNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
