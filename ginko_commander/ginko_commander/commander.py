@@ -76,11 +76,29 @@ class GinkoCommander:
             self.executor.spin_once(timeout_sec=0.01)
         return future.result()
 
+    IDEMPOTENT = {'plan', 'classify', 'get_model', 'get_world'}
+
     def _call(self, name: str, request, timeout: Optional[float] = None):
+        """Call a service; idempotent calls are sent again when an answer is lost.
+
+        Fast DDS can drop the first answer of a server that (re)appeared a moment ago, e.g. a
+        node the session restarted; asking again is safe for calls that change nothing.
+        """
         client = self._clients[name]
-        if not client.wait_for_service(timeout_sec=self.timeout if timeout is None else timeout):
+        timeout = self.timeout if timeout is None else timeout
+        deadline = time.monotonic() + timeout
+        if not client.wait_for_service(timeout_sec=timeout):
             raise CommanderError(f'service {client.srv_name} is not available')
-        return self._wait(client.call_async(request), timeout)
+        if name not in self.IDEMPOTENT:
+            return self._wait(client.call_async(request), max(deadline - time.monotonic(), 0.1))
+        while True:
+            left = deadline - time.monotonic()
+            try:
+                return self._wait(client.call_async(request), min(2.0, max(left, 0.1)))
+            except CommanderError:
+                if time.monotonic() >= deadline:
+                    raise CommanderError(f'{client.srv_name} did not answer within '
+                                         f'{timeout:.1f} s') from None
 
     def _on_learner_status(self, msg: LearnerStatus) -> None:
         self._learner_status = msg

@@ -16,7 +16,7 @@ from pathlib import Path
 import rclpy
 from ginko_msgs.msg import Configuration, ExecutedAction, Experience, LearnerStatus
 from ginko_msgs.msg import Model as ModelMsg
-from ginko_msgs.srv import Classify, GetModel, Relearn
+from ginko_msgs.srv import Classify, GetModel, GetWorld, Relearn
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -136,6 +136,12 @@ class LearnerNode(Node):
         self.create_service(GetModel, '/ginko/get_model', self._get_model)
         self.create_service(Relearn, '/ginko/relearn', self._relearn)
         self.create_timer(params['publish_period'], self._tick)
+        # The simulator's first configuration may be published before this subscription
+        # matched: ask the simulator for its current one so the first experience is not lost.
+        self._world_client = self.create_client(GetWorld, '/ginko/sim/get_world')
+        self._seeded = False
+        self._seed_timer = self.create_timer(0.5, self._seed_configuration)
+        self._seed_configuration()
         self._tick()
 
     def learning_parameters(self) -> dict:
@@ -156,6 +162,21 @@ class LearnerNode(Node):
                     f'{self._sensor_names}: ignoring such configurations')
             return
         self._learn(self._builder.add_configuration(msg.episode, msg.step, msg.values))
+
+    def _seed_configuration(self) -> None:
+        if self._seeded or self._world_client.service_is_ready() is False:
+            return
+        self._seeded = True
+
+        def done(future) -> None:
+            response = future.result()
+            if response is None or not response.success:
+                self._seeded = False  # try again on the next tick
+                return
+            self._seed_timer.cancel()
+            self._on_configuration(response.configuration)
+
+        self._world_client.call_async(GetWorld.Request()).add_done_callback(done)
 
     def _on_executed(self, msg: ExecutedAction) -> None:
         if msg.success:

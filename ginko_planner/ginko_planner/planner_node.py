@@ -226,12 +226,17 @@ class PlannerNode(Node):
     def _call(self, client, request, timeout: float = 10.0):
         if not client.wait_for_service(timeout_sec=timeout):
             raise NavigationAborted(f'{client.srv_name} is not available')
-        future = client.call_async(request)
-        done = threading.Event()
-        future.add_done_callback(lambda _: done.set())
-        if not done.wait(timeout):
-            raise NavigationAborted(f'{client.srv_name} did not answer in {timeout:.0f} s')
-        return future.result()
+        # Only idempotent calls come here: ask again when an answer is lost (Fast DDS can drop
+        # the first answers of a server that was just restarted).
+        deadline = time.monotonic() + timeout
+        while True:
+            future = client.call_async(request)
+            done = threading.Event()
+            future.add_done_callback(lambda _: done.set())
+            if done.wait(min(2.0, max(deadline - time.monotonic(), 0.1))):
+                return future.result()
+            if time.monotonic() >= deadline:
+                raise NavigationAborted(f'{client.srv_name} did not answer in {timeout:.0f} s')
 
     def world_step(self, action: str) -> list[float]:
         """Execute one action in lock-step: command, wait for the simulator's answer."""

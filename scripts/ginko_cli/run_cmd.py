@@ -42,8 +42,9 @@ def wander(session, commander, steps: int, seed: int, max_hold: int) -> float:
          '-p', f'steps:={steps}', '-p', f'seed:={seed}', '-p', f'max_hold:={max_hold}'],
         env=session.env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
     start = time.monotonic()
-    with tqdm(total=steps, desc='wander', unit='step', file=sys.stdout,
-              disable=not sys.stdout.isatty() and steps < 1000) as bar:
+    tty = sys.stdout.isatty()
+    with tqdm(total=steps, desc='wander', unit='step', file=sys.stdout, disable=not tty) as bar:
+        tenth = 0
         learned = 0
         while True:
             commander.spin(0.2)
@@ -52,6 +53,9 @@ def wander(session, commander, steps: int, seed: int, max_hold: int) -> float:
                 now = min(status.experiences - base, steps)
                 bar.update(now - learned)
                 learned = now
+                if not tty and learned * 10 // max(steps, 1) > tenth:
+                    tenth = learned * 10 // max(steps, 1)
+                    say(f'  wander: {learned} of {steps} steps learned')
             for line in session.supervise():
                 say(line)
             if proc.poll() is not None and learned >= steps:
