@@ -9,7 +9,6 @@
 
   <exec_depend>ginko_msgs</exec_depend>
   <exec_depend>ginko_learner</exec_depend>
-  <exec_depend>ginko_planner</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -27,7 +27,6 @@ from ginko_learner.box import Box
 from ginko_learner.errors import GinkoError
 from ginko_monitor.monitors import MonitorEvent as Event
 from ginko_monitor.monitors import SimpleMonitor
-from ginko_planner.oqb import PlanStep
 
 STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         depth=1000)
@@ -37,8 +36,18 @@ LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
 
 
 @dataclass(frozen=True)
+class _Step:
+    """A plan step as the monitors read it (ginko_monitor.monitors.StepLike)."""
+
+    action: str
+    oqb: Box
+    next_region: Box
+    expected_behaviour: tuple[int, ...]
+
+
+@dataclass(frozen=True)
 class _Plan:
-    steps: tuple[PlanStep, ...]
+    steps: tuple[_Step, ...]
 
 
 def _box(msg) -> Box:
@@ -47,10 +56,8 @@ def _box(msg) -> Box:
 
 def plan_from_msg(msg: ActivePlan) -> tuple[_Plan, Box]:
     """The monitors' view of an ActivePlan message."""
-    steps = tuple(PlanStep(action=s.action, oqb=_box(s.oqb),
-                           expected_behaviour=tuple(s.expected_behaviour),
-                           next_region=_box(s.next_region), region_id=s.region_id,
-                           expected_steps=s.expected_steps) for s in msg.steps)
+    steps = tuple(_Step(action=s.action, oqb=_box(s.oqb), next_region=_box(s.next_region),
+                        expected_behaviour=tuple(s.expected_behaviour)) for s in msg.steps)
     return _Plan(steps), _box(msg.goal)
 
 

@@ -113,11 +113,9 @@ class PlannerNode(Node):
         self._command_ids = itertools.count(1)
         self._command_pub = self.create_publisher(ActionCommand, '/ginko/action_command',
                                                   STREAM_QOS)
-        self.create_subscription(ExecutedAction, '/ginko/executed_action', self._on_executed,
-                                 STREAM_QOS, callback_group=self._stream_group)
-        self.create_subscription(Configuration, '/ginko/configuration', self._on_config_step,
-                                 QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
-                                 callback_group=self._stream_group)
+        # The 2,000-per-second streams are subscribed from the first navigation on: a planner
+        # that has not navigated yet costs the lock-step wander nothing.
+        self._stream_subs: list = []
         self.create_subscription(LearnerStatus, '/ginko/learner/status', self._on_status, 10,
                                  callback_group=self._stream_group)
         self._get_model = self.create_client(GetModel, '/ginko/get_model',
@@ -174,11 +172,8 @@ class PlannerNode(Node):
         goal = goal_box(request.goal_lower, request.goal_upper)
         if request.start:
             start = list(request.start)
-        elif self._configuration is not None:
-            start = self._configuration
         else:
-            raise GinkoError('empty start and no configuration received yet on '
-                             '/ginko/configuration: give a start')
+            start = self.current_configuration()
         if len(start) != dim:
             raise GinkoError(f'start needs {dim} values, one per sensor, got {len(start)}')
         if not all(math.isfinite(v) for v in start):
@@ -215,6 +210,34 @@ class PlannerNode(Node):
         with self._executed:
             self._learner_step = msg.last_step
             self._executed.notify_all()
+
+    def current_configuration(self) -> list[float]:
+        """The robot's configuration now, from the simulator (the stream may not be followed)."""
+        if self._stream_subs and self._configuration is not None:
+            return list(self._configuration)
+        try:
+            world = self._call(self._get_world, GetWorld.Request(), timeout=5.0)
+        except NavigationAborted as err:
+            raise GinkoError(f'empty start and no current configuration: {err}; give a start')
+        return list(world.configuration.values)
+
+    def _follow_streams(self) -> None:
+        """Subscribe to the configuration and executed-action streams (once, at the first
+        navigation: destroying subscriptions under a spinning MultiThreadedExecutor is unsafe)."""
+        if self._stream_subs:
+            return
+        self._stream_subs = [
+            self.create_subscription(ExecutedAction, '/ginko/executed_action',
+                                     self._on_executed, STREAM_QOS,
+                                     callback_group=self._stream_group),
+            self.create_subscription(Configuration, '/ginko/configuration',
+                                     self._on_config_step, STREAM_QOS,
+                                     callback_group=self._stream_group)]
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline and not all(
+                sub.get_publisher_count() > 0 for sub in self._stream_subs):
+            time.sleep(0.01)
+        time.sleep(0.1)  # let the reliable readers finish matching the writers
 
     def _accept_goal(self, goal) -> GoalResponse:
         # Goals are validated in the task itself, so a bad one ends with a message saying why.
@@ -322,6 +345,7 @@ class PlannerNode(Node):
         result = NavigateToRegion.Result()
         with self._nav_lock:
             try:
+                self._follow_streams()
                 return self._run_navigation(goal_handle, request, result)
             except (GinkoError, NavigationAborted) as err:
                 result.success, result.message = False, str(err)

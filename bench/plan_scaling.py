@@ -1,0 +1,200 @@
+#!/usr/bin/env python3
+"""OQB plan time against the number of characteristic regions and of sensors.
+
+Synthetic grid models: for D sensors there are 2D actions (one per direction of each sensor);
+each action's regions are the cells of a grid over [0, 10]^D (outer cells extend to infinity),
+with the action's nominal behaviour except in a share of the cells (``--blocked``, seeded) where
+it is blocked (all zero), as after learning obstacles. The task goes from near one corner,
+(0.5, ..., 0.5), into the opposite corner box [8.5, 9.5]^D, so a plan changes every sensor.
+Also the hand-written correct model of the default world (26 regions), the case /ginko/plan
+serves most.
+
+For every case: the time to build the PlanningModel (once per model version), a cold plan (on a
+fresh PlanningModel: the first request after a model change), and repeated plans on one
+PlanningModel from random starts in the start cell (requests between model changes: swept OQBs
+and, for up to two sensors, the regression from the goal are kept per PlanningModel).
+The last line is one JSON object with all figures; ``headline`` is the 500-region, 2-sensor
+case: ``p50_ms`` of repeated plans must be <= 1 ms.
+
+Usage (in the project environment, e.g. after ``eval "$(scripts/ginko env)"``):
+    bench/plan_scaling.py [--regions 10 100 500 2000] [--dims 2 4 8] [--repeats 30]
+"""
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import sys
+import time
+
+import numpy as np
+
+from ginko_learner.box import Box
+from ginko_learner.regions import CharacteristicRegion
+from ginko_planner.errors import NoPlanError
+from ginko_planner.oqb import PlanningModel, plan, validate_plan
+
+INF = math.inf
+
+
+def pieces_for(n: int, dim: int) -> list[int]:
+    """Cells per sensor so that their product is as large as possible but at most n."""
+    k = [1] * dim
+    while True:
+        d = int(np.argmin(k))
+        if math.prod(k) // k[d] * (k[d] + 1) > n:
+            return k
+        k[d] += 1
+
+
+def grid_model(n_regions: int, dim: int, *, blocked: float = 0.1,
+               seed: int = 0) -> dict[str, list[CharacteristicRegion]]:
+    """A synthetic learned model of about ``n_regions`` regions over ``dim`` sensors."""
+    rng = np.random.default_rng(seed)
+    actions = [(f's{d}_{"up" if sign > 0 else "down"}', d, sign)
+               for d in range(dim) for sign in (1, -1)]
+    k = pieces_for(max(1, n_regions // len(actions)), dim)
+    edges = [np.linspace(0.0, 10.0, kk + 1) for kk in k]
+    corner_lo = tuple(0 for _ in k)
+    corner_hi = tuple(kk - 1 for kk in k)
+    model = {}
+    for name, d, sign in actions:
+        regions = []
+        for idx in itertools.product(*[range(kk) for kk in k]):
+            lower = tuple(-INF if i == 0 else float(edges[j][i]) for j, i in enumerate(idx))
+            upper = tuple(INF if i == k[j] - 1 else float(edges[j][i + 1])
+                          for j, i in enumerate(idx))
+            behaviour = [0] * dim
+            if math.prod(k) == 1 or idx in (corner_lo, corner_hi) or rng.random() >= blocked:
+                behaviour[d] = sign
+            mean = tuple(0.2 * b for b in behaviour)
+            regions.append(CharacteristicRegion(name, len(regions), Box(lower, upper),
+                                                tuple(behaviour), data_count=10,
+                                                change_mean=mean))
+        model[name] = regions
+    return model
+
+
+def default_world_model() -> dict[str, list[CharacteristicRegion]]:
+    """The correct model of the default world (as in test/planner/conftest.py)."""
+    def b(xlo, xhi, ylo, yhi):
+        return Box((xlo, ylo), (xhi, yhi))
+    spec = {
+        'move_right': ((1, 0), [(b(-INF, 2.75, -INF, INF), 1), (b(2.75, 4.25, -INF, 6.25), 0),
+                                (b(2.75, 4.25, 6.25, INF), 1), (b(4.25, 5.75, -INF, INF), 1),
+                                (b(5.75, 7.25, -INF, 3.75), 1), (b(5.75, 7.25, 3.75, INF), 0),
+                                (b(7.25, 9.75, -INF, INF), 1), (b(9.75, INF, -INF, INF), 0)]),
+        'move_left': ((-1, 0), [(b(-INF, 0.25, -INF, INF), 0), (b(0.25, 2.75, -INF, INF), 1),
+                                (b(2.75, 4.25, -INF, 6.25), 0), (b(2.75, 4.25, 6.25, INF), 1),
+                                (b(4.25, 5.75, -INF, INF), 1), (b(5.75, 7.25, -INF, 3.75), 1),
+                                (b(5.75, 7.25, 3.75, INF), 0), (b(7.25, INF, -INF, INF), 1)]),
+        'move_up': ((0, 1), [(b(-INF, 5.75, -INF, 9.75), 1), (b(5.75, 7.25, -INF, 3.75), 1),
+                             (b(5.75, 7.25, 3.75, 9.75), 0), (b(7.25, INF, -INF, 9.75), 1),
+                             (b(-INF, INF, 9.75, INF), 0)]),
+        'move_down': ((0, -1), [(b(-INF, INF, -INF, 0.25), 0), (b(-INF, 2.75, 0.25, INF), 1),
+                                (b(2.75, 4.25, 0.25, 6.25), 0), (b(2.75, 4.25, 6.25, INF), 1),
+                                (b(4.25, INF, 0.25, INF), 1)]),
+    }
+    model = {}
+    for action, (nominal, regions) in spec.items():
+        model[action] = [
+            CharacteristicRegion(action, i, box, nominal if free else (0, 0), data_count=10,
+                                 change_mean=tuple(0.2 * v for v in nominal) if free
+                                 else (0.0, 0.0))
+            for i, (box, free) in enumerate(regions)]
+    return model
+
+
+def measure(model, starts, goal: Box, repeats: int, budget_s: float) -> dict:
+    """Build, cold and repeated plan times (ms) and the plan found."""
+    builds, colds = [], []
+    for _ in range(3):  # a fresh PlanningModel: what every new model version costs
+        t = time.perf_counter()
+        fresh = PlanningModel(model)
+        builds.append((time.perf_counter() - t) * 1e3)
+        t = time.perf_counter()
+        try:
+            first = plan(fresh, starts[0], goal)
+        except NoPlanError as err:
+            return {'regions': len(fresh), 'build_ms': float(np.median(builds)), 'plan': None,
+                    'reason': err.reason, 'nodes': err.nodes_expanded,
+                    'cold_ms': (time.perf_counter() - t) * 1e3}
+        colds.append((time.perf_counter() - t) * 1e3)
+    pm = PlanningModel(model)
+    times = []
+    deadline = time.perf_counter() + budget_s
+    for start in itertools.islice(itertools.cycle(starts), repeats):
+        t = time.perf_counter()
+        try:
+            plan(pm, start, goal)
+        except NoPlanError:
+            pass
+        times.append((time.perf_counter() - t) * 1e3)
+        if time.perf_counter() > deadline and len(times) >= 3:
+            break
+    return {'regions': len(pm), 'build_ms': float(np.median(builds)),
+            'cold_ms': float(np.median(colds)), 'p50_ms': float(np.median(times)),
+            'p90_ms': float(np.percentile(times, 90)), 'runs': len(times),
+            'steps': len(first.steps), 'nodes': first.nodes_expanded,
+            'valid': not validate_plan(model, first, starts[0], goal), 'plan': first.actions}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--regions', type=int, nargs='+', default=[10, 100, 500, 2000])
+    parser.add_argument('--dims', type=int, nargs='+', default=[2, 4, 8])
+    parser.add_argument('--repeats', type=int, default=30)
+    parser.add_argument('--budget', type=float, default=2.0,
+                        help='seconds of repeated plans per case at most')
+    parser.add_argument('--blocked', type=float, default=0.3,
+                        help='share of grid cells where an action is blocked')
+    parser.add_argument('--seed', type=int, default=0)
+    args = parser.parse_args()
+    rng = np.random.default_rng(args.seed)
+
+    rows = []
+
+    def report(name: str, dim: int, r: dict) -> None:
+        rows.append((name, dim, r))
+        if r.get('plan') is None:
+            print(f'{name:>14} {dim:>2} {r["regions"]:>7} {r["build_ms"]:>9.2f} '
+                  f'{r["cold_ms"]:>8.2f}  no plan: {r["reason"]}', flush=True)
+            return
+        print(f'{name:>14} {dim:>2} {r["regions"]:>7} {r["build_ms"]:>9.2f} {r["cold_ms"]:>8.2f} '
+              f'{r["p50_ms"]:>7.3f} {r["p90_ms"]:>7.3f} {r["steps"]:>5} {r["nodes"]:>6} '
+              f'{str(r["valid"]):>5}', flush=True)
+
+    print(f'OQB plan time (sweep reading, cost steps); numpy {np.__version__}, '
+          f'{args.blocked:.0%} of grid cells blocked, seed {args.seed}')
+    header = (f'{"model":>14} {"D":>2} {"regions":>7} {"build ms":>9} {"cold ms":>8} '
+              f'{"p50 ms":>7} {"p90 ms":>7} {"steps":>5} {"nodes":>6} {"valid":>5}')
+    print(header)
+    print('-' * len(header), flush=True)
+    world = default_world_model()
+    world_starts = [(1.0 + 0.5 * rng.random(), 1.0 + 0.5 * rng.random()) for _ in range(8)]
+    report('default world', 2, measure(world, world_starts, Box((8.0, 8.0), (9.5, 9.5)),
+                                       args.repeats, args.budget))
+    for dim in args.dims:
+        for n in args.regions:
+            model = grid_model(n, dim, blocked=args.blocked, seed=args.seed)
+            starts = [tuple(0.2 + 0.6 * rng.random() for _ in range(dim)) for _ in range(8)]
+            goal = Box((8.5,) * dim, (9.5,) * dim)
+            report(f'grid {n}', dim, measure(model, starts, goal, args.repeats, args.budget))
+    headline = next((r for name, dim, r in rows if name == 'grid 500' and dim == 2), None)
+    figures = {
+        'headline': {'case': 'grid 500, D=2',
+                     'p50_ms': headline.get('p50_ms') if headline else None,
+                     'target_ms': 1.0,
+                     'meets_target': bool(headline and headline.get('p50_ms') is not None
+                                          and headline['p50_ms'] <= 1.0)},
+        'default_world_p50_ms': rows[0][2].get('p50_ms'),
+        'cases': [{'model': name, 'dim': dim,
+                   **{k: v for k, v in r.items() if k != 'plan'}} for name, dim, r in rows],
+    }
+    print(json.dumps(figures))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
