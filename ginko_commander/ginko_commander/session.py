@@ -202,9 +202,14 @@ class GinkoSession:
                             f'{self.out / "logs" / (node.name + ".log")}:\n'
                             + _tail(self.out / 'logs' / f'{node.name}.log'))
                 pending = [name for name in pending if not probe.ready(name)]
+                if not pending and self.record and not probe.recorder_follows_streams():
+                    pending = ['the recorder subscribing to the streams']
                 if pending and time.monotonic() - start > timeout:
                     raise SessionError(f'not ready after {timeout:.0f} s: '
                                        f'{", ".join(pending)} do not answer')
+            # A new episode now that everybody listens: the simulator's first configuration was
+            # published before the learner and the recorder subscribed.
+            probe.reset()
         finally:
             probe.close()
         return time.monotonic() - start
@@ -289,6 +294,7 @@ class _Probe:
         import rclpy
         from rclpy.context import Context
         from rclpy.signals import SignalHandlerOptions
+        import rclpy.executors  # noqa: F401  (used by reset)
         self._rclpy = rclpy
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain,
@@ -310,6 +316,32 @@ class _Probe:
         client = self._clients.get(name) or self.node.create_client(kinds[name], name)
         self._clients[name] = client
         return client.wait_for_service(timeout_sec=0.2)
+
+    def recorder_follows_streams(self) -> bool:
+        """Whether the recorder subscribed to the configuration and action streams (it finds
+        topics by polling, so it may join a moment after the others)."""
+        recorder = [i for i in self.node.get_subscriptions_info_by_topic('/ginko/configuration')
+                    if i.node_name == 'ginko_recorder']
+        actions = [i for i in self.node.get_subscriptions_info_by_topic('/ginko/executed_action')
+                   if i.node_name == 'ginko_recorder']
+        return bool(recorder and actions)
+
+    def reset(self) -> None:
+        """Reset the simulator to its start (a new episode), waiting for the answer."""
+        import time as _time
+        from ginko_msgs.srv import Reset
+        client = self._clients.get('/ginko/sim/reset') or self.node.create_client(
+            Reset, '/ginko/sim/reset')
+        executor = self._rclpy.executors.SingleThreadedExecutor(context=self.context)
+        executor.add_node(self.node)
+        for _ in range(3):  # an answer can be lost right after discovery: ask again
+            future = client.call_async(Reset.Request())
+            deadline = _time.monotonic() + 2.0
+            while not future.done() and _time.monotonic() < deadline:
+                executor.spin_once(timeout_sec=0.05)
+            if future.done():
+                break
+        executor.remove_node(self.node)
 
     def close(self) -> None:
         self.node.destroy_node()

@@ -18,6 +18,16 @@ COMMANDS: dict[str, tuple[str, str]] = {
     'run': ('run_cmd', 'the main job: up, wander (the paper\'s experiment), navigate, summarise'),
     'plan': ('plan_cmd', 'ask /ginko/plan of a running graph for a plan (no ROS install needed)'),
     'navigate': ('navigate_cmd', 'send a /ginko/navigate goal to a running graph and follow it'),
+    'relearn': ('relearn_cmd', 'learn a recorded bag again offline, with its own or another '
+                'strategy; writes the model and pictures (no ROS needed)'),
+    'bag': ('bag_cmd', 'bag info PATH (what `ros2 bag info` prints) and bag repair PATH '
+            '(mend a killed recording)'),
+    'replay': ('replay_cmd', 'publish a bag\'s configurations and actions onto a running graph, '
+               'as `ros2 bag play` would'),
+    'report': ('report_cmd', 'the paper\'s experiment as report.md, report.json and figures '
+               'from run folders or bags (several: seeds pooled)'),
+    'ablation': ('ablation_cmd', 'the 2x2x2 strategy ablation (and the planner cost) on real '
+                 'graphs in parallel: one table, markdown and CSV'),
 }
 
 

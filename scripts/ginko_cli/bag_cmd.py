@@ -1,0 +1,92 @@
+"""`scripts/ginko bag info|repair PATH`: what `ros2 bag info` prints; mending killed recordings.
+
+Both work without ROS (ginko_bag reads MCAP with the `mcap` library). PATH is a bag folder, an
+`.mcap` file, or a run folder of `scripts/ginko up`/`run` holding `bag/`. Every bad bag
+(missing, empty, not MCAP, truncated...) is one line on stderr and exit code 2.
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+from pathlib import Path
+
+from ginko_cli import CommandError
+
+RUN_BAG = 'bag'
+"""The bag folder inside a run folder (GinkoSession records to ``<run>/bag``)."""
+
+
+def resolve_bag(path: Path) -> tuple[Path, Path | None]:
+    """The bag a PATH names, and the run folder it belongs to (None if it is not in one).
+
+    A folder that holds neither ``.mcap`` files nor ``metadata.yaml`` but a ``bag/`` folder is a
+    run folder; anything else is handed to ginko_bag, which says what is wrong with it.
+    """
+    if not path.exists():
+        raise CommandError(f'{path} does not exist: expected a bag folder, an .mcap file or a '
+                           f'run folder holding {RUN_BAG}/')
+    if path.is_dir():
+        is_bag = (path / 'metadata.yaml').exists() or any(path.glob('*.mcap'))
+        if not is_bag and (path / RUN_BAG).is_dir():
+            return path / RUN_BAG, path
+        parent = path.parent
+        return path, parent if (parent / 'session.json').is_file() else None
+    folder = path.parent
+    if (folder.parent / 'session.json').is_file() and folder.name == RUN_BAG:
+        return path, folder.parent
+    return path, None
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    verbs = parser.add_subparsers(dest='verb', metavar='VERB', required=True)
+    info = verbs.add_parser('info', help='print what `ros2 bag info` would: files, size, '
+                            'duration, start, end, messages, topics with types and counts')
+    info.add_argument('path', type=Path, metavar='PATH',
+                      help='a bag folder, an .mcap file or a run folder')
+    repair = verbs.add_parser('repair', help='turn what a killed recorder left into a '
+                              'complete bag (footer, summary, metadata.yaml)')
+    repair.add_argument('path', type=Path, metavar='PATH',
+                        help='a bag folder, its .mcap file or a run folder')
+    repair.add_argument('--out', type=Path, default=None, metavar='DIR',
+                        help='write the repaired bag to this new folder and leave PATH '
+                        'untouched (default: repair in place)')
+    repair.add_argument('--keep-original', action='store_true',
+                        help='in place: keep the damaged file as <file>.damaged')
+
+
+def run(args: argparse.Namespace) -> int:
+    from ginko_bag.errors import BagError
+
+    bag, _ = resolve_bag(args.path)
+    try:
+        if args.verb == 'info':
+            from ginko_bag.info import bag_info, format_info
+            print(format_info(bag_info(bag)), end='')
+            return 0
+        return _repair(bag, args.out, args.keep_original)
+    except BagError as err:
+        raise CommandError(str(err)) from err
+    except OSError as err:
+        raise CommandError(f'{bag}: {err.strerror or err}') from err
+
+
+def _repair(bag: Path, out: Path | None, keep_original: bool) -> int:
+    from ginko_bag.reader import bag_files
+    from ginko_bag.repair import repair_bag
+
+    if out is None:
+        report = repair_bag(bag, keep_original=keep_original)
+        print(report.summary())
+        return 0
+    files = bag_files(bag)
+    if len(files) != 1:
+        raise CommandError(f'{bag} holds {len(files)} .mcap files; repair handles one-file bags')
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise CommandError(f'--out {out} exists and is not an empty folder: choose a new one')
+    out.mkdir(parents=True, exist_ok=True)
+    # A copy named as rosbag2 names data files (<folder>_0.mcap), repaired inside --out only.
+    target = out / f'{out.name}_0.mcap'
+    shutil.copyfile(files[0], target)
+    report = repair_bag(out)
+    print(report.summary())
+    return 0
