@@ -23,6 +23,7 @@ from typing import IO, Optional, Sequence
 SERVICES = ('/ginko/sim/get_world', '/ginko/sim/reset', '/ginko/classify', '/ginko/get_model',
             '/ginko/relearn', '/ginko/plan')
 ACTIONS = ('/ginko/navigate',)
+RECORDER_READY = 'the recorder (subscribed to the streams)'
 DOMAIN_LOCK_DIR = Path('/tmp/ginko-domains')
 MAX_DOMAIN = 232  # Fast DDS cannot open the ports of higher domains
 
@@ -173,7 +174,7 @@ class GinkoSession:
         self._write_session_file()
         try:
             self.wait_ready(timeout)
-        except SessionError:
+        except BaseException:  # never leave node processes behind
             self.stop()
             raise
 
@@ -192,7 +193,7 @@ class GinkoSession:
         start = time.monotonic()
         probe = _Probe(self.domain)
         try:
-            pending = list(SERVICES) + list(ACTIONS)
+            pending = list(SERVICES) + list(ACTIONS) + ([RECORDER_READY] if self.record else [])
             while pending:
                 for node in self.nodes:
                     if not node.alive() and node.process is not None:
@@ -201,9 +202,10 @@ class GinkoSession:
                             f'{node.name} exited with code {rc} while starting; see '
                             f'{self.out / "logs" / (node.name + ".log")}:\n'
                             + _tail(self.out / 'logs' / f'{node.name}.log'))
-                pending = [name for name in pending if not probe.ready(name)]
-                if not pending and self.record and not probe.recorder_follows_streams():
-                    pending = ['the recorder subscribing to the streams']
+                pending = [name for name in pending
+                           if name == RECORDER_READY or not probe.ready(name)]
+                if pending == [RECORDER_READY] and probe.recorder_follows_streams():
+                    pending = []
                 if pending and time.monotonic() - start > timeout:
                     raise SessionError(f'not ready after {timeout:.0f} s: '
                                        f'{", ".join(pending)} do not answer')

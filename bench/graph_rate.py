@@ -1,0 +1,151 @@
+#!/usr/bin/env python3
+"""The paper's wander through the real node graph, beside the same run in one process and a bare
+rclpy lock-step ping-pong between two processes (the limit a lock-step graph works against).
+
+Run: scripts/ginko env-wrapped python, e.g. `eval "$(scripts/ginko env)"; python bench/graph_rate.py`
+Last line: one JSON object with graph_steps_per_s, inproc_steps_per_s, pingpong_steps_per_s,
+ratio_to_limit (graph over ping-pong).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+HERE = Path(__file__).resolve().parent
+
+PINGPONG = r'''
+import sys, time, rclpy
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import UInt64
+role, steps = sys.argv[1], int(sys.argv[2])
+rclpy.init()
+node = Node('pp_' + role)
+qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+if role == 'pong':
+    pub = node.create_publisher(UInt64, '/pp/pong', qos)
+    node.create_subscription(UInt64, '/pp/ping', lambda m: pub.publish(m), qos)
+    print('ready', flush=True)
+    while rclpy.ok():
+        rclpy.spin_once(node, timeout_sec=0.1)
+else:
+    got = [0]
+    pub = node.create_publisher(UInt64, '/pp/ping', qos)
+    node.create_subscription(UInt64, '/pp/pong', lambda m: got.__setitem__(0, m.data), qos)
+    while pub.get_subscription_count() == 0 or node.count_publishers('/pp/pong') == 0:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    time.sleep(0.5)
+    msg = UInt64()
+    t = time.perf_counter()
+    for i in range(1, steps + 1):
+        msg.data = i
+        pub.publish(msg)
+        while got[0] != i:
+            rclpy.spin_once(node, timeout_sec=1.0)
+    print(steps / (time.perf_counter() - t), flush=True)
+'''
+
+
+def pingpong(steps: int, domain: int) -> float:
+    env = {**os.environ, 'ROS_DOMAIN_ID': str(domain)}
+    pong = subprocess.Popen([sys.executable, '-c', PINGPONG, 'pong', '0'], env=env,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        assert pong.stdout.readline().strip() == 'ready'
+        out = subprocess.run([sys.executable, '-c', PINGPONG, 'ping', str(steps)], env=env,
+                             capture_output=True, text=True, timeout=600, check=True)
+        return float(out.stdout.strip().splitlines()[-1])
+    finally:
+        pong.terminate()
+        pong.wait(timeout=10)
+
+
+def inproc(steps: int, seed: int) -> float:
+    """The same wander with the pure modules in one process: simulator, wanderer, memory."""
+    from ginko_learner.initial_model import load_initial_model
+    from ginko_learner.learner_node import default_initial_model
+    from ginko_learner.memory import RegionMemory
+    from ginko_monitor.explorer import Wanderer
+    from ginko_sim.physics import Simulator
+    from ginko_sim.world import load_world
+    sim = Simulator(load_world('default'), seed=seed)
+    initial = load_initial_model(default_initial_model())
+    memory = RegionMemory(initial.sensors, initial)
+    wanderer = Wanderer(list(sim.action_names), seed=seed, max_hold=10)
+    x = sim.configuration()
+    t = time.perf_counter()
+    for _ in range(steps):
+        action = wanderer.next_action()
+        y = sim.step(action)
+        memory.observe(x, action, y)
+        x = y
+    return steps / (time.perf_counter() - t)
+
+
+def graph(steps: int, seed: int, domain: int, record: bool) -> dict:
+    """The wander through the real graph: explorer -> sim -> learner (+ recorder), lock-step."""
+    from ginko_commander import GinkoCommander, GinkoSession
+    out = Path(tempfile.mkdtemp(prefix='ginko-graph-rate-'))
+    session = GinkoSession(out=out, domain=domain, record=record)
+    session.start()
+    try:
+        with GinkoCommander(domain_id=domain) as commander:
+            t = time.perf_counter()
+            run = subprocess.run(
+                [sys.executable, '-m', 'ginko_monitor.explorer_node', '--ros-args',
+                 '-p', f'steps:={steps}', '-p', f'seed:={seed}'],
+                env=session.env, capture_output=True, text=True, timeout=3600)
+            wander_s = time.perf_counter() - t
+            if run.returncode != 0:
+                raise RuntimeError(f'explorer failed: {run.stderr[-2000:]}')
+            deadline = time.monotonic() + 120
+            learned = 0
+            while time.monotonic() < deadline:
+                status = commander.learner_status(timeout=1.0)
+                learned = status.experiences if status else 0
+                if learned >= steps:
+                    break
+                commander.spin(0.1)
+            caught_up_s = time.perf_counter() - t
+    finally:
+        session.stop()
+    return {'steps_per_s': steps / wander_s, 'learned': learned,
+            'learner_caught_up_s': caught_up_s, 'wander_s': wander_s, 'out': str(out)}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--steps', type=int, default=20000)
+    parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--domain', type=int, default=230)
+    parser.add_argument('--no-record', action='store_true')
+    args = parser.parse_args()
+    pp = pingpong(args.steps, args.domain - 1)
+    ip = inproc(args.steps, args.seed)
+    g = graph(args.steps, args.seed, args.domain, not args.no_record)
+    rows = [('bare rclpy ping-pong, 2 processes (limit)', pp),
+            ('GINKO graph: explorer -> sim -> learner' + ('' if args.no_record else ' + recorder'),
+             g['steps_per_s']),
+            ('pure modules in one process', ip)]
+    print(f'{args.steps} lock-step steps, seed {args.seed}')
+    print(f'{"what":<56} {"steps/s":>10} {"vs limit":>9}')
+    for name, rate in rows:
+        print(f'{name:<56} {rate:>10.0f} {rate / pp:>8.2f}x')
+    print(f'learner acknowledged {g["learned"]} of {args.steps} experiences '
+          f'{g["learner_caught_up_s"] - g["wander_s"]:.2f} s after the wander ended')
+    print(json.dumps({'graph_steps_per_s': round(g['steps_per_s'], 1),
+                      'inproc_steps_per_s': round(ip, 1),
+                      'pingpong_steps_per_s': round(pp, 1),
+                      'ratio_to_limit': round(g['steps_per_s'] / pp, 3),
+                      'learned': g['learned'], 'steps': args.steps}))
+
+
+if __name__ == '__main__':
+    main()
