@@ -185,7 +185,7 @@ class GinkoSession:
                        f'{" ".join(self._command(node))}\n')
         node.process = subprocess.Popen(self._command(node), env=self.env, stdout=node.log,
                                         stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                        start_new_session=True)
+                                        start_new_session=True, preexec_fn=_die_with_parent)
         node.started_at = time.monotonic()
 
     def wait_ready(self, timeout: float) -> float:
@@ -348,6 +348,16 @@ class _Probe:
     def close(self) -> None:
         self.node.destroy_node()
         self._rclpy.try_shutdown(context=self.context)
+
+
+def _die_with_parent() -> None:
+    """In the child before exec: get SIGTERM when the session's process dies, even by SIGKILL,
+    so that no node outlives its orchestrator (Linux prctl PR_SET_PDEATHSIG)."""
+    try:
+        import ctypes
+        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)
+    except (OSError, AttributeError):
+        pass
 
 
 def _param_literal(value) -> str:
