@@ -12,7 +12,7 @@ import sys
 import time
 
 import rclpy
-from ginko_msgs.msg import ActionCommand, ExecutedAction
+from ginko_msgs.msg import ActionCommand, ExecutedAction, LearnerStatus
 from ginko_msgs.srv import GetWorld
 from rcl_interfaces.msg import IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -43,7 +43,15 @@ class ExplorerNode(Node):
             integer_range=[IntegerRange(from_value=1, to_value=100_000, step=1)]))
         self.declare_parameter('timeout', 10.0, ParameterDescriptor(
             description='seconds to wait for the simulator to answer one command'))
+        self.declare_parameter('max_ahead', 500, ParameterDescriptor(
+            description='most steps the wander may run ahead of the learner\'s acknowledgements '
+                        '(flow control: reliable keep-last queues drop what a slow reader has '
+                        'not taken); 0: no flow control',
+            integer_range=[IntegerRange(from_value=0, to_value=100_000_000, step=1)]))
         self._pub = self.create_publisher(ActionCommand, '/ginko/action_command', STREAM_QOS)
+        self._sim_step = 0
+        self._learner_step: int | None = None
+        self.create_subscription(LearnerStatus, '/ginko/learner/status', self._on_status, 10)
         self._status = self.create_publisher(String, '/ginko/explorer/status', LATCHED_QOS)
         self.create_subscription(ExecutedAction, '/ginko/executed_action', self._on_executed,
                                  STREAM_QOS)
@@ -51,9 +59,18 @@ class ExplorerNode(Node):
         self._answered: int | None = None
         self.rejected = 0
 
+    def _on_status(self, msg: LearnerStatus) -> None:
+        self._learner_step = msg.last_step
+
+    def behind(self, max_ahead: int) -> bool:
+        """Whether the learner lags more than ``max_ahead`` steps behind the simulator."""
+        return (max_ahead > 0 and self._learner_step is not None
+                and self._sim_step - self._learner_step > max_ahead)
+
     def _on_executed(self, msg: ExecutedAction) -> None:
         if msg.source == 'explorer':
             self._answered = msg.command_id
+            self._sim_step = msg.step
             if not msg.success:
                 self.rejected += 1
 
@@ -85,10 +102,17 @@ def wander(node: ExplorerNode, executor, steps: int) -> int:
     timeout = node.get_parameter('timeout').value
     # Wait until the simulator's subscription matched ours, so no first command is lost.
     _spin_until(executor, lambda: node._pub.get_subscription_count() > 0, 30.0)
+    max_ahead = node.get_parameter('max_ahead').value
+    _spin_until(executor, lambda: node._learner_step is not None, 2.0)  # is a learner there?
     command = ActionCommand(source='explorer')
     start = time.monotonic()
     report = max(steps // 20, 1)
     for i in range(1, steps + 1):
+        if node.behind(max_ahead) and not _spin_until(
+                executor, lambda: not node.behind(max_ahead // 2), 60.0):
+            node.get_logger().error('the learner stopped acknowledging experiences')
+            node.publish_status(steps=i - 1, done=False, error='learner stopped acknowledging')
+            return 1
         command.id = i
         command.action = wanderer.next_action()
         node._pub.publish(command)

@@ -21,6 +21,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--steps', type=int, default=20000,
                         help='random-wander steps (the paper ran more than 20,000)')
     parser.add_argument('--seed', type=int, default=0, help='seed of the wander')
+    parser.add_argument('--seeds', type=int, default=1,
+                        help='run this many seeds (seed, seed+1, ...) in sub-folders seed<k> '
+                             'and report them pooled')
+    parser.add_argument('--no-report', action='store_true',
+                        help='skip report.md and the figures at the end')
     parser.add_argument('--max-hold', type=int, default=10,
                         help='most steps a random action is held')
     parser.add_argument('--no-tasks', action='store_true',
@@ -70,10 +75,31 @@ def wander(session, commander, steps: int, seed: int, max_hold: int) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ginko_commander import CommanderError, GinkoCommander
-    from ginko_commander.session import SessionError
+    from ginko_cli.graph import run_folder
     if args.steps < 0:
         raise CommandError(f'--steps must be >= 0, got {args.steps}')
+    if args.seeds < 1:
+        raise CommandError(f'--seeds must be >= 1, got {args.seeds}')
+    out = run_folder(args.out)
+    runs = [out] if args.seeds == 1 else [out / f'seed{args.seed + k}' for k in range(args.seeds)]
+    failed = 0
+    for k, run_dir in enumerate(runs):
+        failed += run_one(args, run_dir, args.seed + k)
+    if not args.no_report and args.steps:
+        from ginko_cli.report_cmd import write_report
+        try:
+            report = write_report(runs, out, say=say)
+            say(f'report: {report}')
+        except CommandError as err:
+            say(f'no report: {err}')
+    return 1 if failed else 0
+
+
+def run_one(args: argparse.Namespace, out, seed: int) -> int:
+    """One seed: up, wander, navigate, summary.json; return 1 when a task failed."""
+    from ginko_commander import CommanderError, GinkoCommander
+    from ginko_commander.session import SessionError
+    args.out = out
     session = make_session(args)
     say(f'starting GINKO in {session.out} ...')
     try:
@@ -81,14 +107,14 @@ def run(args: argparse.Namespace) -> int:
     except SessionError as err:
         raise CommandError(str(err)) from err
     summary: dict = {'out': str(session.out), 'domain': session.domain, 'steps': args.steps,
-                     'seed': args.seed, 'tasks': []}
+                     'seed': seed, 'tasks': []}
     try:
         say(f'GINKO is up on ROS_DOMAIN_ID={session.domain}')
         with GinkoCommander(domain_id=session.domain) as commander:
             if args.steps:
-                say(f'wandering {args.steps} steps (seed {args.seed}) while learning ...')
+                say(f'wandering {args.steps} steps (seed {seed}) while learning ...')
                 summary['wander_steps_per_s'] = round(
-                    wander(session, commander, args.steps, args.seed, args.max_hold), 1)
+                    wander(session, commander, args.steps, seed, args.max_hold), 1)
             model = commander.get_model().model
             summary['after_wander'] = _model_summary(model)
             say(_model_line('after the wander', model))
