@@ -26,21 +26,28 @@ def box_from_msg(msg: BoxMsg) -> Box:
 
 
 def region_to_msg(region: CharacteristicRegion) -> RegionMsg:
+    """A region as a message; a region without data gets a data_box with empty bounds."""
+    data_box = BoxMsg(lower=[], upper=[]) if region.data_box is None else \
+        box_to_msg(region.data_box)
     return RegionMsg(
         action=region.action, id=int(region.id), box=box_to_msg(region.box),
         behaviour=[int(b) for b in region.behaviour], data_count=int(region.data_count),
         support=int(region.support), purity=float(region.purity),
         marked_incorrect=bool(region.marked_incorrect),
         change_mean=[float(v) for v in region.change_mean],
-        change_std=[float(v) for v in region.change_std])
+        change_std=[float(v) for v in region.change_std], data_box=data_box)
 
 
 def region_from_msg(msg: RegionMsg) -> CharacteristicRegion:
+    """A core region; empty data_box bounds read as None (no data show the behaviour)."""
+    data = msg.data_box
+    data_box = None if len(data.lower) == 0 and len(data.upper) == 0 else box_from_msg(data)
     return CharacteristicRegion(
         action=msg.action, id=int(msg.id), box=box_from_msg(msg.box),
         behaviour=tuple(int(b) for b in msg.behaviour), data_count=int(msg.data_count),
         support=int(msg.support), marked_incorrect=bool(msg.marked_incorrect),
-        change_mean=tuple(msg.change_mean), change_std=tuple(msg.change_std))
+        change_mean=tuple(msg.change_mean), change_std=tuple(msg.change_std),
+        data_box=data_box)
 
 
 def model_from_msg(msg: ModelMsg) -> dict[str, list[CharacteristicRegion]]:

@@ -15,8 +15,10 @@ the observed one, the datum is a misclassification and the region is marked inco
 A region whose repartition finds no significant split keeps the majority behaviour of its data
 and is unmarked. Each region also carries the mean and (population) standard deviation of every
 sensor's change per step over its data: the "quantitative information" the paper's closing
-section asks for. They are computed from the region's data (cached), so they do not depend on the
-order in which the data arrived, and a saved memory reproduces them bit for bit.
+section asks for, and its ``data_box``, the bounding box of its data that show its behaviour
+(where that behaviour was actually seen, for optimistic planning). They are computed from the
+region's data (cached), so they do not depend on the order in which the data arrived, and a saved
+memory reproduces them bit for bit.
 
 Counters: ``experiences`` (steps observed), ``misclassifications``, ``repartitions`` (PLS refits
 run: one per region for incremental, one per action for complete) and ``version``, which
@@ -403,17 +405,25 @@ class RegionMemory:
 
     def _snapshot(self, state: _Action, region: _Region) -> CharacteristicRegion:
         if region.snapshot is None:
+            # Cached with the snapshot, which every change of the region's data or behaviour
+            # drops: one pass over the region's rows per model change, as for the means.
             mean: tuple[float, ...] = ()
             std: tuple[float, ...] = ()
+            data_box: Optional[Box] = None
             if region.n:
-                changes = state.changes[region.rows()]
+                rows = region.rows()
+                changes = state.changes[rows]
                 mean = tuple(float(v) for v in changes.mean(axis=0))
                 std = tuple(float(v) for v in changes.std(axis=0))
+                seen = state.configs[rows[state.labels[rows] == region.code]]
+                if seen.shape[0]:
+                    data_box = Box(tuple(seen.min(axis=0).tolist()),
+                                   tuple(seen.max(axis=0).tolist()))
             region.snapshot = CharacteristicRegion(
                 action=state.name, id=region.id, box=region.box,
                 behaviour=state.behaviours[region.code], data_count=region.n,
                 support=region.counts.get(region.code, 0), marked_incorrect=region.marked,
-                change_mean=mean, change_std=std)
+                change_mean=mean, change_std=std, data_box=data_box)
         return region.snapshot
 
     def classify(self, action: str, configuration: Sequence[float]) -> CharacteristicRegion:

@@ -12,7 +12,14 @@ Behaviour = tuple[int, ...]
 
 @dataclass(frozen=True)
 class CharacteristicRegion:
-    """A region of one action, its behaviour and a summary of the sensor data seen in it."""
+    """A region of one action, its behaviour and a summary of the sensor data seen in it.
+
+    ``data_box`` is the bounding box of the region's data that show its behaviour (its
+    support): where that behaviour was actually seen. PLS generalises a region to the whole box
+    up to the next split (to infinity at the edge of the data), so the rest of ``box`` is a
+    hypothesis; an optimistic planner trusts a non-nominal behaviour only near ``data_box``
+    (``ginko_planner.oqb.optimistic_model``). None when no datum shows the behaviour.
+    """
 
     action: str
     id: int
@@ -23,6 +30,7 @@ class CharacteristicRegion:
     marked_incorrect: bool = False
     change_mean: tuple[float, ...] = field(default=())
     change_std: tuple[float, ...] = field(default=())
+    data_box: Box | None = None
 
     @property
     def purity(self) -> float:

@@ -10,3 +10,5 @@ float64 purity            # support / data_count (1 for a region without data)
 bool marked_incorrect     # a datum was misclassified here and the region awaits repartitioning
 float64[] change_mean     # mean change of each sensor per step in this region (quantitative)
 float64[] change_std      # standard deviation of that change
+Box data_box              # bounding box of the region's data (empty bounds without data):
+                          # where the region's behaviour was actually seen

@@ -4,14 +4,23 @@
 executing a plan or exploring, goes to the learner. The loop plans on the current model
 (``oqb.plan``), runs the plan under a ``ReactiveMonitor`` (patch plans on premature exits, a
 stall check when the world blocks an action the model believed free), and re-plans on the
-updated model after a failure. When a step stalls (the world blocked an action the model
+updated model after a failure. When the model has no plan, the loop plans on its optimistic
+reading (``Navigator(optimistic=True)``, the default; ``ginko_planner.oqb.optimistic_model``):
+every learned exception to an action's nominal behaviour holds only near the data it was learned
+from, and the nominal behaviour elsewhere. Executing that plan tests the beliefs the model has no
+evidence for (a wall generalised across unexplored space, say): where the world agrees the robot
+gets through and the learner sees the misclassified data; where it does not, the step stalls and
+is learned from like any other. Patch plans fall back the same way. Measured in the pymunk
+default world over three trips (far, home, far) for 48 seeds: every trip succeeds either way,
+in 909 steps on average instead of 1194, and the learned model has a plan from (1, 1) valid in
+the world for 20 seeds instead of 9. When a step stalls (the world blocked an action the model
 believed free) it first follows the obstacle: it slides along it, trying the blocked action at
 every step, so that the learner sees the whole face and its end rather than one point (PLS needs
 a few distinct data to split, and a gap believed in at an untried place is tested). When no
-plan exists or plans keep failing it explores: it asks a human for actions to try if it can,
-else wanders (random actions held for random durations) with probes of the actions the model
-says move toward the goal, each followed along what blocks it. Then it plans again, within
-limits.
+plan exists even optimistically, or plans keep failing, it explores: it asks a human for
+actions to try if it can, else wanders (random actions held for random durations) with probes of
+the actions the model says move toward the goal, each followed along what blocks it. Then it
+plans again, within limits.
 
 The loop is pure: the world and the learner come in as callables and protocols (the planner
 node passes ROS clients, tests pass an exact geometric world and a learner), and it builds
@@ -22,7 +31,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Callable, Protocol, Sequence
+from typing import Callable, Mapping, Protocol, Sequence
 
 import numpy as np
 
@@ -34,6 +43,8 @@ from ginko_monitor.monitors import FailureCause, MonitorEvent, ReactiveMonitor
 from ginko_planner.errors import InvalidStartError, NoPlanError
 from ginko_planner.oqb import (
     COSTS, DEFAULT_MAX_DEPTH, OQB_MODES, Cost, OqbMode, Plan, PlanningModel, plan)
+
+NominalSource = Mapping[str, Behaviour] | Callable[[str], Behaviour]
 
 
 class Learner(Protocol):
@@ -121,6 +132,7 @@ class NavigationResult:
         explore_steps: steps spent exploring.
         final_configuration: where the robot ended.
         plans: length of every plan executed, in order (patches not included).
+        optimistic_plans: plans and patch plans made on the optimistic reading of the model.
     """
 
     success: bool
@@ -132,6 +144,7 @@ class NavigationResult:
     explore_steps: int
     final_configuration: tuple[float, ...]
     plans: tuple[int, ...] = field(default=())
+    optimistic_plans: int = 0
 
 
 class _Stop(Exception):
@@ -165,6 +178,19 @@ class Navigator:
         ask_assistance: asked for actions to try when stuck; None or an empty answer: explore.
         feedback: called after every step with the progress.
         cancelled: polled before every step; True cancels the task.
+        optimistic: when the model has no plan (or patch), plan on its optimistic reading and
+            execute that before exploring (``plan(..., optimistic=True)``). False is the paper's
+            loop: no plan, explore.
+        nominal: each action's nominal behaviour for the optimistic reading, as a mapping or a
+            function of the action; None: the learner's ``nominal(action)`` if it has one
+            (RegionMemory does), else the best-supported moving behaviour of each action
+            (``ginko_planner.oqb.nominal_behaviours``).
+        optimistic_margin: how far beyond its data a learned exception is trusted at least;
+            None: one action step as the model measures it (``ginko_planner.oqb.step_length``).
+        clearance: how far plans keep from the sides of obstructions they pass
+            (``ginko_planner.oqb.PlanningModel``); None: a few action steps
+            (``plan(clearance=None)``). 0, the default, is the paper's OQBs: while learning, a
+            plan that skims a boundary tests it, and the monitors recover when it is off.
     """
 
     def __init__(self, world_step: WorldStep, learner: Learner, *,
@@ -176,7 +202,10 @@ class Navigator:
                  ask_assistance: Callable[[AssistanceRequest], Sequence[str] | None]
                  | None = None,
                  feedback: Callable[[NavigationFeedback], None] | None = None,
-                 cancelled: Callable[[], bool] | None = None) -> None:
+                 cancelled: Callable[[], bool] | None = None, optimistic: bool = True,
+                 nominal: NominalSource | None = None,
+                 optimistic_margin: float | None = None,
+                 clearance: float | None = 0.0) -> None:
         if cost not in COSTS:
             raise InvalidParameterError(f'cost must be one of {COSTS}, got {cost!r}')
         if oqb not in OQB_MODES:
@@ -185,6 +214,10 @@ class Navigator:
             raise InvalidParameterError(f'probe_share must lie in [0, 1], got {probe_share!r}')
         if stall_limit < 1:
             raise InvalidParameterError(f'stall_limit must be >= 1, got {stall_limit!r}')
+        if optimistic_margin is not None and not (
+                math.isfinite(optimistic_margin) and optimistic_margin >= 0.0):
+            raise InvalidParameterError(
+                f'optimistic_margin must be a finite number >= 0, got {optimistic_margin!r}')
         self._world_step = world_step
         self._learner = learner
         self.limits = limits if limits is not None else NavigationLimits()
@@ -202,6 +235,17 @@ class Navigator:
         self._feedback = feedback
         self._cancelled = cancelled
         self._model_cache: tuple[object, PlanningModel] | None = None
+        self.optimistic = bool(optimistic)
+        self.optimistic_margin = optimistic_margin
+        if clearance is not None and not (math.isfinite(clearance) and clearance >= 0.0):
+            raise InvalidParameterError(
+                f'clearance must be a finite number >= 0, got {clearance!r}')
+        self.clearance = clearance
+        if nominal is None:
+            source = getattr(learner, 'nominal', None)
+            nominal = source if callable(source) or isinstance(source, Mapping) else None
+        self._nominal_source = nominal
+        self._optimistic_plans = 0
 
     # -- the task ------------------------------------------------------------------------------
 
@@ -222,6 +266,7 @@ class Navigator:
         self._relearns = 0
         self._plans: list[int] = []
         self._explore_steps = 0
+        self._optimistic_plans = 0
         self._phase = Phase.PLANNING
         self._plan_index = 0
         self._plan_length = 0
@@ -274,8 +319,24 @@ class Navigator:
         return pm
 
     def _plan(self, start: Sequence[float], target: Box) -> Plan:
-        return plan(self._planning_model(), start, target, max_depth=self.max_depth,
-                    cost=self.cost, oqb=self.oqb)
+        """A plan (or patch) on the model; with ``optimistic``, when it has none, on its
+        optimistic reading (counted in ``NavigationResult.optimistic_plans``)."""
+        pm = self._planning_model()
+        found = plan(pm, start, target, max_depth=self.max_depth, cost=self.cost, oqb=self.oqb,
+                     optimistic=self.optimistic, nominal=self._nominal(pm),
+                     margin=self.optimistic_margin, clearance=self.clearance)
+        if found.optimistic:
+            self._optimistic_plans += 1
+        return found
+
+    def _nominal(self, pm: PlanningModel) -> Mapping[str, Behaviour] | None:
+        """The nominal behaviours for the optimistic reading (None: the planner's default)."""
+        source = self._nominal_source
+        if source is None:
+            return None
+        if callable(source):
+            return {a: tuple(source(a)) for a in pm.actions}
+        return source
 
     def _execute(self, current: Plan) -> tuple[bool, str, str | None]:
         """Run one plan under a ReactiveMonitor: (success, message, action found blocked)."""
@@ -464,7 +525,8 @@ class Navigator:
             success=success, message=message, steps_taken=self._steps,
             patch_plans=self._patches, relearns=self._relearns,
             replans=max(0, len(self._plans) - 1), explore_steps=self._explore_steps,
-            final_configuration=self._config, plans=tuple(self._plans))
+            final_configuration=self._config, plans=tuple(self._plans),
+            optimistic_plans=self._optimistic_plans)
 
 
 def _usual_behaviour(regions: Sequence) -> Behaviour | None:

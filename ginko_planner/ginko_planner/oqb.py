@@ -23,6 +23,15 @@ therefore offers three readings (``oqb=``):
   chain of plan steps; sound, but plans grow with the number of regions crossed).
 - ``'paper'``: per region, literally as written.
 
+A model learned on the way can also believe in a wall that is not there: PLS extends a region
+to the next split, to infinity at the edge of its data, so data under one obstacle may block an
+action across all of space, and no task that avoids the place ever corrects it. When the model
+has no plan, ``plan(..., optimistic=True)`` plans on ``optimistic_model``: each learned exception
+to an action's nominal behaviour is trusted only within a margin of its data (``data_box``), and
+the nominal behaviour, the paper's "liberal" default, holds in the space no datum speaks for.
+Executing such a plan under the monitors tests the belief; a step the world blocks is learned
+from like any other.
+
 The plan search regresses from the goal: a subgoal region (initially the goal), the OQBs of the
 subgoal for every action, and a stop when the start lies in an OQB. Breadth-first order makes the
 plan with the fewest steps win (``cost='steps'``, the paper); ``'expected_steps'`` is the
@@ -38,10 +47,11 @@ Box(lower=(2.0, 1.0), upper=(6.0, 2.0))
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Literal, Sequence
+from typing import Literal, Mapping, Sequence
 
 import numpy as np
 
@@ -58,6 +68,13 @@ OQB_MODES: tuple[str, ...] = ('sweep', 'contact', 'paper')
 
 DEFAULT_MAX_DEPTH = 24
 DEFAULT_MAX_NODES = 20_000
+ROBUST_CLEARANCE_STEPS = 3
+"""``plan(clearance=None)``: clearance in action steps. Measured in the default world after three
+learning trips: with 0 the plan from (1, 1) is valid in the pymunk world for 31 of 48 seeds, with
+one step 41, with three 45 (more gains nothing); learned boundaries lie up to a few steps off."""
+OPTIMISM: tuple[int, ...] = (8, 4, 2, 1)
+"""Trust margins of the optimistic readings ``plan`` tries, in multiples of ``margin``: the
+widest (least optimistic) first."""
 
 _EPS = 1e-9
 _CHUNK = 1 << 21  # most (subgoal, region, bound) triples compared at once
@@ -102,6 +119,11 @@ class Plan:
             ``'paper'``); ``validate_plan`` checks the plan against the same reading.
         start: the configuration planned from.
         goal: the goal region.
+        optimistic: whether the plan was made on the optimistic reading of the model
+            (``optimistic_model`` with ``margin``) because the model itself had none; validate
+            it against that reading.
+        margin: the trust margin of that optimistic reading (0 when not optimistic).
+        clearance: the clearance of its swept OQBs from obstructions (``PlanningModel``).
     """
 
     steps: tuple[PlanStep, ...]
@@ -111,6 +133,9 @@ class Plan:
     oqb: str
     start: tuple[float, ...]
     goal: Box
+    optimistic: bool = False
+    margin: float = 0.0
+    clearance: float = 0.0
 
     def __len__(self) -> int:
         return len(self.steps)
@@ -143,7 +168,10 @@ class Plan:
             steps=patch.steps + self.steps[index + 1:],
             nodes_expanded=patch.nodes_expanded,
             reason=f'patched at step {index}: {patch.reason}',
-            cost=self.cost, oqb=self.oqb, start=patch.start, goal=self.goal)
+            cost=self.cost, oqb=self.oqb, start=patch.start, goal=self.goal,
+            optimistic=self.optimistic or patch.optimistic,
+            margin=patch.margin if patch.optimistic else self.margin,
+            clearance=self.clearance)
 
 
 def goal_box(lower: Sequence[float], upper: Sequence[float]) -> Box:
@@ -207,15 +235,16 @@ def _overlaps(a_lo: float, a_hi: float, b_lo: float, b_hi: float) -> bool:
 
 
 def _sweep_pieces(lower: Sequence[float], upper: Sequence[float], axis: int, sign: int,
-                  obstructions: Sequence[tuple[tuple[float, ...], tuple[float, ...]]]
-                  ) -> list[tuple[tuple[float, ...], tuple[float, ...]]]:
+                  obstructions: Sequence[tuple[tuple[float, ...], tuple[float, ...]]],
+                  clearance: float = 0.0) -> list[tuple[tuple[float, ...], tuple[float, ...]]]:
     """Swept OQBs of the box [lower, upper] for motion along ``axis`` in direction ``sign``.
 
     The subgoal's extension against the motion is cut at the nearest obstruction whose
     cross-section meets it; where that obstruction covers only part of the cross-section, the
-    rest is swept again past it. Every obstruction is passed at most once per piece, so this
-    ends. ``obstructions`` must come nearest first for this sign (see ``_sort_obstructions``):
-    the first one that meets a piece is then the nearest. Pieces come out in a fixed order.
+    rest is swept again past it, keeping ``clearance`` from the obstruction's sides (see
+    ``PlanningModel``). Every obstruction is passed at most once per piece, so this ends.
+    ``obstructions`` must come nearest first for this sign (see ``_sort_obstructions``): the
+    first one that meets a piece is then the nearest. Pieces come out in a fixed order.
     """
     dim = len(lower)
     others = [j for j in range(dim) if j != axis]
@@ -257,13 +286,15 @@ def _sweep_pieces(lower: Sequence[float], upper: Sequence[float], axis: int, sig
         for j in others:  # the cross-section minus the obstruction's, as disjoint boxes
             if q_lo[j] > rest_lo[j]:
                 piece_hi = rest_hi.copy()
-                piece_hi[j] = q_lo[j]
-                stack.append((rest_lo.copy(), piece_hi))
+                piece_hi[j] = q_lo[j] - clearance
+                if piece_hi[j] >= rest_lo[j]:
+                    stack.append((rest_lo.copy(), piece_hi))
                 rest_lo[j] = q_lo[j]
             if q_hi[j] < rest_hi[j]:
                 piece_lo = rest_lo.copy()
-                piece_lo[j] = q_hi[j]
-                stack.append((piece_lo, rest_hi.copy()))
+                piece_lo[j] = q_hi[j] + clearance
+                if piece_lo[j] <= rest_hi[j]:
+                    stack.append((piece_lo, rest_hi.copy()))
                 rest_hi[j] = q_hi[j]
     return out
 
@@ -282,14 +313,16 @@ def _single_axis(behaviour: Sequence[int]) -> tuple[int, int] | None:
     return moving[0] if len(moving) == 1 else None
 
 
-def backproject_sweep(goal: Box, model: Model, action: str, behaviour: Behaviour) -> list[Box]:
+def backproject_sweep(goal: Box, model: Model, action: str, behaviour: Behaviour, *,
+                      clearance: float = 0.0) -> list[Box]:
     """Swept OQBs of ``goal`` for the regions of ``action`` that show ``behaviour``.
 
     The behaviour must change one sensor. The goal's extension against the motion is cut at the
     nearest region of the same action with another behaviour (its interior) whose cross-section
-    meets it, and split where such a region covers only part of the cross-section. The action's
-    regions are taken to cover the whole space (PLS leaves do); space they leave uncovered does
-    not obstruct. Pieces lying inside the goal are left out (they make no progress).
+    meets it, and split where such a region covers only part of the cross-section; the parts
+    swept on past it keep ``clearance`` from its sides. The action's regions are taken to cover
+    the whole space (PLS leaves do); space they leave uncovered does not obstruct. Pieces lying
+    inside the goal are left out (they make no progress).
     """
     axis_sign = _single_axis(behaviour)
     if axis_sign is None:
@@ -302,7 +335,208 @@ def backproject_sweep(goal: Box, model: Model, action: str, behaviour: Behaviour
     obstructions = _sort_obstructions([(r.box.lower, r.box.upper) for r in regions
                                        if tuple(r.behaviour) != tuple(behaviour)], axis, sign)
     return [Box(lo, hi) for lo, hi in
-            _sweep_pieces(goal.lower, goal.upper, axis, sign, obstructions)]
+            _sweep_pieces(goal.lower, goal.upper, axis, sign, obstructions, clearance)]
+
+
+def nominal_behaviours(model: Model) -> dict[str, Behaviour]:
+    """Each action's nominal behaviour, read off a learned model when no initial model is at hand.
+
+    The nominal behaviour is that of the action's initial-model region (``RegionMemory.nominal``
+    gives it; pass that where it is at hand). A model alone does not say which it was; this takes
+    the behaviour whose regions hold the most data of the action among the behaviours that change
+    some sensor (an action is designed to do something; the robot spends most steps where it
+    does). Counting every behaviour would not do: a robot that follows obstacle faces, trying
+    the blocked action at every step, gathers more "no change" data than free motion (measured
+    in the default world after three trips). An action with no moving data gets its behaviour
+    with the most data; ties, and an action without data, go to the first such region in the
+    model's order, which for the initial model is its only region.
+    """
+    out: dict[str, Behaviour] = {}
+    for action in model:
+        regions = model[action]
+        if not regions:
+            continue
+        moving: dict[Behaviour, int] = {}
+        still: dict[Behaviour, int] = {}
+        for r in regions:
+            b = tuple(int(v) for v in r.behaviour)
+            table = moving if any(b) else still
+            table[b] = table.get(b, 0) + int(r.data_count)
+        if any(moving.values()):
+            support = moving
+        elif any(still.values()):
+            support = still
+        else:
+            support = {tuple(int(v) for v in regions[0].behaviour): 0}
+        out[action] = max(support, key=lambda b: support[b])  # ties: the first seen
+    return out
+
+
+def step_length(model: Model, nominal: Mapping[str, Behaviour]) -> float:
+    """About one action step: the largest mean change per step of a nominal behaviour.
+
+    The data-weighted mean ``|change_mean|`` along the sensors each action's nominal behaviour
+    changes, maximum over actions; 0 when no nominal region has data. The default trust margin
+    of ``optimistic_model``: a datum says little about configurations more than a step away.
+    """
+    best = 0.0
+    for action, regions in model.items():
+        b = nominal.get(action)
+        if b is None:
+            continue
+        total = weight = 0.0
+        for r in regions:
+            if tuple(r.behaviour) != tuple(b) or not r.data_count or \
+                    len(r.change_mean) != len(b):
+                continue
+            speed = max((abs(m) for m, v in zip(r.change_mean, b) if v), default=0.0)
+            if math.isfinite(speed):
+                total += speed * r.data_count
+                weight += r.data_count
+        if weight:
+            best = max(best, total / weight)
+    return best
+
+
+def _box_minus(outer: Box, inner: Box) -> list[Box]:
+    """``outer`` minus ``inner`` (which lies in it) as boxes meeting only on faces.
+
+    Slabs peeled off one sensor at a time: below and above ``inner`` along sensor 0 over all of
+    ``outer``, then along sensor 1 within ``inner``'s range of sensor 0, and so on; at most two
+    boxes per sensor, each sharing a face with ``inner`` or an earlier slab.
+    """
+    lo, hi = list(outer.lower), list(outer.upper)
+    out = []
+    for i in range(outer.dim):
+        if inner.lower[i] > lo[i]:
+            top = hi.copy()
+            top[i] = inner.lower[i]
+            out.append(Box(tuple(lo), tuple(top)))
+            lo[i] = inner.lower[i]
+        if inner.upper[i] < hi[i]:
+            bottom = lo.copy()
+            bottom[i] = inner.upper[i]
+            out.append(Box(tuple(bottom), tuple(hi)))
+            hi[i] = inner.upper[i]
+    return out
+
+
+def data_extent(model: Model) -> Box | None:
+    """The bounding box of every region's ``data_box``: the part of space the robot has seen.
+
+    It stands in for the sensor extremes the robot knows (paper, section 5: "the outermost
+    rectangle"); None when no region has a data_box.
+    """
+    lower: list[float] | None = None
+    upper: list[float] | None = None
+    for regions in model.values():
+        for r in regions:
+            box = r.data_box
+            if box is None:
+                continue
+            if lower is None or upper is None:
+                lower, upper = list(box.lower), list(box.upper)
+                continue
+            lower = [min(u, v) for u, v in zip(lower, box.lower)]
+            upper = [max(u, v) for u, v in zip(upper, box.upper)]
+    if lower is None or upper is None:
+        return None
+    return Box(tuple(lower), tuple(upper))
+
+
+def optimistic_model(model: Model, nominal: Mapping[str, Behaviour], margin: float, *,
+                     extent: Box | None = None) -> dict[str, list[CharacteristicRegion]]:
+    """The model read optimistically: a learned exception holds only near its own data.
+
+    PLS generalises every region to the whole box up to the next split, to infinity at the edge
+    of the data (paper, section 5). For a region whose behaviour is the action's nominal one
+    that is the designer's default anyway; for an exception (an obstacle: "no change in forward
+    position") it is a guess, and a wrong guess is never corrected when no task goes there to
+    test it: data under one obstacle can leave a wall across all of space. This reading is the
+    paper's liberal default ("all unknown configurations are positive") applied to space the
+    robot has not explored: a region whose behaviour differs from its action's ``nominal`` one
+    is trusted within its ``data_box`` grown by ``margin`` on every side (clipped to its box);
+    the rest of its box that lies in ``extent`` gets the nominal behaviour, and what lies
+    beyond ``extent`` keeps the region's behaviour (there is no evidence against it either, and
+    no way of testing a passage beyond the sensor extremes ever seen: the room's walls). A
+    region without a data_box is trusted nowhere. Regions with the nominal behaviour, and
+    actions missing from ``nominal``, stay as they are. The pieces meet only on faces, so each
+    action's regions partition the space exactly as before.
+
+    The trusted part keeps the region's id and statistics; the other pieces get new ids above
+    every id of the model (unique over all actions, in a fixed order) and no data; nominal
+    pieces get the data-weighted mean change of the action's nominal regions, so expected step
+    counts still work.
+
+    Args:
+        model: each action's characteristic regions (with ``data_box``, as RegionMemory gives).
+        nominal: each action's nominal behaviour (``RegionMemory.nominal`` or
+            ``nominal_behaviours``).
+        margin: how far beyond its data an exception is trusted; about one action step
+            (``step_length``), so that a face seen at one point also blocks next to it.
+        extent: where optimism applies; None: ``data_extent(model)`` (everywhere when no region
+            has a data_box).
+
+    Raises:
+        InvalidParameterError: a negative or non-finite margin, or a nominal behaviour of the
+            wrong length.
+    """
+    margin = float(margin)
+    if not math.isfinite(margin) or margin < 0.0:
+        raise InvalidParameterError(f'margin must be a finite number >= 0, got {margin!r}')
+    if extent is None:
+        extent = data_extent(model)
+    next_id = 1 + max((int(r.id) for regions in model.values() for r in regions), default=-1)
+    out: dict[str, list[CharacteristicRegion]] = {}
+    for action in sorted(model):
+        regions = list(model[action])
+        b = nominal.get(action)
+        if b is None:
+            out[action] = regions
+            continue
+        b = tuple(int(v) for v in b)
+        if regions and len(b) != regions[0].box.dim:
+            raise InvalidParameterError(
+                f'nominal behaviour {b} of {action!r} has {len(b)} entries for a '
+                f'{regions[0].box.dim}-D model')
+        weights = [(r.change_mean, r.data_count) for r in regions
+                   if tuple(r.behaviour) == b and r.data_count and len(r.change_mean) == len(b)]
+        total = sum(w for _, w in weights)
+        mean = tuple(sum(m[i] * w for m, w in weights) / total for i in range(len(b))) \
+            if total else ()
+        kept: list[CharacteristicRegion] = []
+        for r in regions:
+            if tuple(r.behaviour) == b:
+                kept.append(r)
+                continue
+            trusted = None
+            if r.data_box is not None:
+                grown = Box(tuple(v - margin for v in r.data_box.lower),
+                            tuple(v + margin for v in r.data_box.upper))
+                trusted = grown.intersect(r.box)
+            if trusted is None:
+                rest = [r.box]
+            else:
+                kept.append(dataclasses.replace(r, box=trusted))
+                rest = _box_minus(r.box, trusted)
+            for piece in rest:
+                unknown = piece if extent is None else piece.intersect(extent)
+                if unknown is not None and unknown.is_degenerate() and \
+                        not piece.is_degenerate():
+                    unknown = None  # touches the extent only on a face
+                if unknown is None:
+                    beyond = [piece]
+                else:
+                    kept.append(CharacteristicRegion(action, next_id, unknown, b,
+                                                     change_mean=mean))
+                    next_id += 1
+                    beyond = _box_minus(piece, unknown)
+                for box in beyond:
+                    kept.append(CharacteristicRegion(action, next_id, box, r.behaviour,
+                                                     change_mean=r.change_mean))
+                    next_id += 1
+        out[action] = kept
+    return out
 
 
 @dataclass(frozen=True)
@@ -325,9 +559,23 @@ class PlanningModel:
     all subgoals of a depth for all regions in a handful of array operations. Rows are ordered by
     action name, then by the model's region order; behaviour classes follow the rows as extra
     references, so the search is deterministic.
+
+    ``clearance`` is how far a swept OQB that passes an obstruction keeps from its sides. A
+    learned boundary is only as exact as the data beside it (a step apart), and the robot enters
+    the next region at the first step inside it, so a plan that skims a boundary fails where the
+    boundary is a step off: at the rounded corner of an obstacle, a move that "increases x" by
+    a hair and then blocks is learned as free, and where PLS finds no significant split a
+    boundary may lie a few steps off. With a clearance of a few steps (``step_length``,
+    ``ROBUST_CLEARANCE_STEPS``) the robot passes obstructions with steps to spare. 0 is the
+    paper's OQB.
     """
 
-    def __init__(self, model: Model) -> None:
+    def __init__(self, model: Model, *, clearance: float = 0.0) -> None:
+        clearance = float(clearance)
+        if not math.isfinite(clearance) or clearance < 0.0:
+            raise InvalidParameterError(
+                f'clearance must be a finite number >= 0, got {clearance!r}')
+        self.clearance = clearance
         if not model:
             raise EmptyModelError('the model has no actions; expected at least one action with '
                                   'characteristic regions')
@@ -383,6 +631,42 @@ class PlanningModel:
         self._per_region: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._sweeps: dict[tuple[float, ...], tuple[list[int], list[list[float]]]] = {}
         self._trees: dict[tuple[tuple[float, ...], tuple[float, ...], str], _GoalTree] = {}
+        self._optimistic: dict[tuple[object, ...], PlanningModel] = {}
+        self._siblings: dict[float, PlanningModel] = {clearance: self}  # shared by siblings
+
+    def with_clearance(self, clearance: float) -> PlanningModel:
+        """This model with another clearance (built once and kept; itself if the same)."""
+        clearance = float(clearance)
+        found = self._siblings.get(clearance)
+        if found is None:
+            if len(self._siblings) >= 4:
+                self._siblings.clear()
+                self._siblings[self.clearance] = self
+            found = PlanningModel(self.model, clearance=clearance)
+            found._siblings = self._siblings
+            self._siblings[clearance] = found
+        return found
+
+    def optimistic(self, nominal: Mapping[str, Behaviour] | None = None,
+                   margin: float | None = None) -> PlanningModel:
+        """The optimistic reading of this model (``optimistic_model``), built once and kept.
+
+        Args:
+            nominal: each action's nominal behaviour; None: ``nominal_behaviours(model)``.
+            margin: trust radius around a region's data; None: ``step_length``.
+        """
+        if nominal is None:
+            nominal = nominal_behaviours(self.model)
+        if margin is None:
+            margin = step_length(self.model, nominal)
+        key = (tuple(sorted((a, tuple(b)) for a, b in nominal.items())), float(margin))
+        found = self._optimistic.get(key)
+        if found is None:
+            if len(self._optimistic) >= 16:
+                self._optimistic.clear()
+            found = self._optimistic[key] = PlanningModel(
+                optimistic_model(self.model, nominal, margin), clearance=self.clearance)
+        return found
 
     def __len__(self) -> int:
         return len(self.regions)
@@ -486,7 +770,7 @@ class PlanningModel:
                     pieces: list[list[float]] = []
                     for c, cls in enumerate(self.classes):
                         for p_lo, p_hi in _sweep_pieces(lo, hi, cls.axis, cls.sign,
-                                                        cls.obstructions):
+                                                        cls.obstructions, self.clearance):
                             refs.append(base + c)
                             pieces.append(list(p_lo) + [-v for v in p_hi])
                     found = memo[key] = (refs, pieces)
@@ -649,7 +933,9 @@ def _box(signed: np.ndarray, dim: int) -> Box:
 
 def plan(model: Model | PlanningModel, start: Sequence[float], goal: Box, *,
          max_depth: int = DEFAULT_MAX_DEPTH, cost: Cost = 'steps',
-         max_nodes: int = DEFAULT_MAX_NODES, oqb: OqbMode = 'sweep') -> Plan:
+         max_nodes: int = DEFAULT_MAX_NODES, oqb: OqbMode = 'sweep', optimistic: bool = False,
+         nominal: Mapping[str, Behaviour] | None = None, margin: float | None = None,
+         clearance: float | None = 0.0) -> Plan:
     """Search a chain of OQBs from ``start`` into ``goal`` (paper, section 3).
 
     The search regresses from the goal, many subgoals at once (numpy arrays over subgoals x
@@ -676,17 +962,77 @@ def plan(model: Model | PlanningModel, start: Sequence[float], goal: Box, *,
         cost: ``'steps'`` (fewest plan steps) or ``'expected_steps'`` (fewest action steps).
         max_nodes: most subgoals to expand before giving up.
         oqb: reading of OQBs, ``'sweep'``, ``'contact'`` or ``'paper'`` (module docstring).
+        optimistic: when the model has no plan, plan on its optimistic reading
+            (``optimistic_model``: learned exceptions trusted only near their data) and return
+            that plan with ``Plan.optimistic`` set and the reason saying so. The least optimism
+            that gives a plan is used: exceptions are trusted within 8, 4, 2 and then 1 times
+            ``margin`` of their data, the first reading with a plan wins (so a far-reaching
+            guess is made only when no nearer one does). False, the default, is the paper's
+            planner on the model as learned.
+        nominal: each action's nominal behaviour for the optimistic reading; None:
+            ``nominal_behaviours(model)`` (the most-supported moving behaviour per action).
+        margin: the smallest trust margin of the optimistic reading; None: ``step_length``.
+        clearance: how far swept OQBs keep from the sides of obstructions they pass
+            (``PlanningModel``); None: ``ROBUST_CLEARANCE_STEPS`` action steps
+            (``step_length``), for a plan that must work as it stands (``/ginko/plan``). 0,
+            the default, is the paper's OQB.
 
     Returns:
         The plan; empty when the start already lies in the goal.
 
     Raises:
-        NoPlanError: no chain of OQBs within the limits reaches the start (``reason`` says why).
+        NoPlanError: no chain of OQBs within the limits reaches the start (``reason`` says why;
+            with ``optimistic``, on neither reading).
         InvalidStartError, InvalidGoalError, DimensionMismatchError, EmptyModelError,
         InvalidModelError, InvalidParameterError: bad inputs.
     """
     _validate_parameters(max_depth, max_nodes, cost, oqb)
     pm = _as_planning_model(model)
+    if clearance is None:
+        if nominal is None:
+            nominal = nominal_behaviours(pm.model)
+        clearance = ROBUST_CLEARANCE_STEPS * step_length(pm.model, nominal)
+    if isinstance(clearance, bool) or not isinstance(clearance, (int, float)) or \
+            not math.isfinite(clearance) or clearance < 0:
+        raise InvalidParameterError(f'clearance must be a finite number >= 0, got {clearance!r}')
+    pm = pm.with_clearance(clearance)
+    try:
+        return dataclasses.replace(_plan_on(pm, start, goal, max_depth, cost, max_nodes, oqb),
+                                   clearance=pm.clearance)
+    except NoPlanError as err:
+        if not optimistic:
+            raise
+        first = err
+    if nominal is None:
+        nominal = nominal_behaviours(pm.model)
+    if margin is None:
+        margin = step_length(pm.model, nominal)
+    expanded = first.nodes_expanded
+    last: NoPlanError = first
+    for factor in OPTIMISM:
+        trust = float(margin) * factor
+        try:
+            found = _plan_on(pm.optimistic(nominal, trust), start, goal, max_depth, cost,
+                             max_nodes, oqb)
+        except NoPlanError as err:
+            expanded += err.nodes_expanded
+            last = err
+            if not margin:
+                break  # every factor gives the same reading
+            continue
+        return dataclasses.replace(
+            found, optimistic=True, margin=trust, clearance=pm.clearance,
+            nodes_expanded=expanded + found.nodes_expanded,
+            reason=f'optimistic: {found.reason}, on the model with learned exceptions trusted '
+                   f'only within {trust:g} of their data (the model itself has no plan: '
+                   f'{first.reason})')
+    raise NoPlanError(f'{first.reason}; on the optimistic reading of the model too: '
+                      f'{last.reason}', nodes_expanded=expanded)
+
+
+def _plan_on(pm: PlanningModel, start: Sequence[float], goal: Box, max_depth: int, cost: str,
+             max_nodes: int, oqb: str) -> Plan:
+    """``plan`` on one PlanningModel, parameters already checked."""
     _check_goal(goal, pm.dim)
     s = _check_start(start, pm.dim)
     start_t = tuple(float(v) for v in s)
@@ -990,7 +1336,9 @@ def validate_plan(model: Model, plan: Plan, start: Sequence[float], goal: Box) -
     region with respect to a region of that action (the one named by ``region_id``, with the
     step's behaviour; for a swept OQB one of the action's swept OQBs for that behaviour, and the
     named region meets it), that the start lies in the first OQB, that each next region is the
-    following step's OQB and that the last one is the goal.
+    following step's OQB and that the last one is the goal. Sweeps use the plan's clearance. An
+    optimistic plan (``plan.optimistic``) is a chain on ``optimistic_model(model, nominal,
+    plan.margin)``: validate it against that model.
 
     Returns:
         Human-readable problems; empty when the plan is valid.
@@ -1017,7 +1365,7 @@ def validate_plan(model: Model, plan: Plan, start: Sequence[float], goal: Box) -
                             f'from region behaviour {region.behaviour}')
         if plan.oqb == 'sweep' and _single_axis(step.expected_behaviour) is not None:
             swept = backproject_sweep(step.next_region, model, step.action,
-                                      step.expected_behaviour)
+                                      step.expected_behaviour, clearance=plan.clearance)
             if step.oqb not in swept:
                 problems.append(f'step {k}: OQB {step.oqb} is none of the swept OQBs {swept} of '
                                 f'the next region {step.next_region} for {step.action}')

@@ -76,6 +76,10 @@ class PlannerNode(Node):
         self.declare_parameter('cost', 'steps', ParameterDescriptor(
             description='steps (fewest plan steps, the paper) or expected_steps '
                         '(fewest action steps, from the regions\' mean change)'))
+        self.declare_parameter('optimistic', True, ParameterDescriptor(
+            description='when the model has no plan, plan where it has no evidence with the '
+                        'actions\' nominal behaviours (the paper\'s liberal default); false: '
+                        'plan on the model only'))
         self.declare_parameter('max_steps', 4000, ParameterDescriptor(
             description='most action steps of one navigation when the goal says 0',
             integer_range=[IntegerRange(from_value=1, to_value=100_000_000, step=1)]))
@@ -181,9 +185,14 @@ class PlannerNode(Node):
         cost = request.cost or self.get_parameter('cost').value
         if cost not in COSTS:
             raise GinkoError(f'cost must be one of {COSTS} or empty, got {cost!r}')
+        # Optimistic: where the model has no evidence its exceptions are not trusted and the
+        # actions' nominal behaviours hold (the plan's message then begins 'optimistic:');
+        # clearance: plans pass obstructions with a few steps of room (see ginko_planner.oqb).
+        optimistic = self.get_parameter('optimistic').value
         result = plan(pm, start, goal,
                       max_depth=request.max_depth or self.get_parameter('max_depth').value,
-                      max_nodes=self.get_parameter('max_nodes').value, cost=cost)
+                      max_nodes=self.get_parameter('max_nodes').value, cost=cost,
+                      optimistic=optimistic, clearance=None if optimistic else 0.0)
         response.success = True
         response.message = result.reason
         response.steps = plan_to_msgs(result)
@@ -392,6 +401,7 @@ class PlannerNode(Node):
         learner = _RemoteLearner(self)
         navigator = _PublishingNavigator(
             self.world_step, learner, limits=limits, cost=p('cost').value,
+            optimistic=p('optimistic').value,
             max_depth=p('max_depth').value, seed=p('seed').value + self._plan_id,
             ask_assistance=self._ask_assistance if request.ask_for_assistance else None,
             feedback=on_feedback, cancelled=lambda: goal_handle.is_cancel_requested,

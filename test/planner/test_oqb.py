@@ -6,7 +6,7 @@ import subprocess
 import sys
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from ginko_learner.box import Box
@@ -120,6 +120,8 @@ def test_every_point_of_an_oqb_moved_along_the_behaviour_approaches_the_goal(cas
     outside = [g for g, b in zip(gaps, r.behaviour) if b and g > 0.0]
     assert outside, 'a point outside the goal must be outside along a changing sensor'
     eps = min(min(outside), sum(outside) / len(point)) / 2
+    # a step too small for floating point to move every coordinate proves nothing
+    assume(eps > 1e-12 * (1.0 + max(abs(v) for v in point)))
     moved = [v + eps * b for v, b in zip(point, r.behaviour)]
     new_gaps = _gaps(goal, moved)
     for g, h, b in zip(gaps, new_gaps, r.behaviour):
