@@ -41,3 +41,16 @@ def ros_env(ros_domain: int) -> dict[str, str]:
 def python() -> str:
     """The interpreter the tests run with (the project's venv)."""
     return sys.executable
+
+
+def _hypothesis_profile() -> None:
+    """No per-example deadline: CI shares two cores with the graph tests' node processes."""
+    try:
+        from hypothesis import settings
+    except ImportError:
+        return
+    settings.register_profile('ginko', deadline=None)
+    settings.load_profile('ginko')
+
+
+_hypothesis_profile()

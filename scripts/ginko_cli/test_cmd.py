@@ -14,6 +14,5 @@ def run(argv: list[str]) -> int:
     env = dict(os.environ)
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.setdefault('MPLBACKEND', 'Agg')
-    env.setdefault('HYPOTHESIS_PROFILE', 'ci' if env.get('CI') else 'dev')
     cmd = [sys.executable, '-m', 'pytest', *argv]
     return subprocess.call(cmd, cwd=bootstrap.ROOT, env=env)
