@@ -24,6 +24,7 @@ from ginko_monitor.explorer import Wanderer
 
 STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         depth=1000, durability=DurabilityPolicy.VOLATILE)
+RESEND_AFTER = 0.5  # s without an answer before a command is resent
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST, depth=1,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -68,7 +69,7 @@ class ExplorerNode(Node):
                 and self._sim_step - self._learner_step > max_ahead)
 
     def _on_executed(self, msg: ExecutedAction) -> None:
-        if msg.source == 'explorer':
+        if msg.source == 'explorer' and msg.command_id > (self._answered or 0):  # not a resend's
             self._answered = msg.command_id
             self._sim_step = msg.step
             if not msg.success:
@@ -115,11 +116,19 @@ def wander(node: ExplorerNode, executor, steps: int) -> int:
             return 1
         command.id = i
         command.action = wanderer.next_action()
+        now = time.time_ns()  # the stamp tells a resend from a new command with the same id
+        command.header.stamp.sec, command.header.stamp.nanosec = divmod(now, 1_000_000_000)
         node._pub.publish(command)
-        if not _spin_until(executor, lambda: node._answered == i, timeout):
-            node.get_logger().error(f'the simulator did not answer command {i} in {timeout} s')
-            node.publish_status(steps=i - 1, done=False, error='simulator stopped answering')
-            return 1
+        waited = 0.0
+        while not _spin_until(executor, lambda: node._answered == i,
+                              min(RESEND_AFTER, timeout - waited)):
+            waited += RESEND_AFTER
+            if waited >= timeout:
+                node.get_logger().error(
+                    f'the simulator did not answer command {i} in {timeout} s')
+                node.publish_status(steps=i - 1, done=False, error='simulator stopped answering')
+                return 1
+            node._pub.publish(command)  # a lost answer: the simulator answers a resend again
         if i % report == 0 or i == steps:
             rate = i / max(time.monotonic() - start, 1e-9)
             node.publish_status(steps=i, total=steps, steps_per_s=round(rate, 1),

@@ -1,11 +1,13 @@
 """planner_node: GINKO's OQB planner and performance element as a ROS 2 node.
 
 Serves /ginko/plan (ginko_msgs/srv/Plan) on the newest model the learner latched on /ginko/model,
-from a given start or the robot's current configuration (/ginko/configuration), and the action
+from a given start or the robot's current configuration (/ginko/sim/get_world), and the action
 /ginko/navigate (ginko_msgs/action/NavigateToRegion): plan, execute monitored actions in
 lock-step through the simulator, patch plans reactively, explore (or ask for assistance on
 /ginko/assistance/request, answered through /ginko/assist) when planning fails, and plan again
 on what the learner learned meanwhile. Plans being executed are latched on /ginko/active_plan.
+Navigation talks to the world through a private node, ginko_planner_lockstep
+(ginko_planner.lockstep), that only the navigation thread spins.
 """
 from __future__ import annotations
 
@@ -17,8 +19,7 @@ import time
 
 import rclpy
 from ginko_msgs.action import NavigateToRegion
-from ginko_msgs.msg import (ActionCommand, ActivePlan, AssistanceRequest, Configuration,
-                            ExecutedAction, LearnerStatus)
+from ginko_msgs.msg import ActivePlan, AssistanceRequest
 from ginko_msgs.msg import Model as ModelMsg
 from ginko_msgs.srv import Assist, GetModel, GetWorld
 from ginko_msgs.srv import Plan as PlanSrv
@@ -33,14 +34,13 @@ from ginko_learner.box import Box
 from ginko_learner.conversions import box_to_msg, model_from_msg
 from ginko_learner.errors import GinkoError
 from ginko_planner.conversions import plan_to_msgs
+from ginko_planner.lockstep import LinkError, LockstepLink
 from ginko_planner.navigation import NavigationLimits, Navigator
 from ginko_planner.oqb import PlanningModel, goal_box, plan
 
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST, depth=1,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                        depth=100)
 COSTS = ('steps', 'expected_steps')
 
 
@@ -105,25 +105,13 @@ class PlannerNode(Node):
         self.create_subscription(ModelMsg, '/ginko/model', self._on_model, LATCHED_QOS)
         self.create_service(PlanSrv, '/ginko/plan', self._plan)
 
-        # Navigation: the action's execute callback blocks its own thread for the whole task
-        # while the stream callbacks (their own group) keep the world's answers coming.
-        self._stream_group = MutuallyExclusiveCallbackGroup()
+        # Navigation: the action's execute callback blocks its own thread for the whole task and
+        # talks to the world through its own LockstepLink (see ginko_planner.lockstep).
+        self._assist_group = MutuallyExclusiveCallbackGroup()
         self._client_group = MutuallyExclusiveCallbackGroup()
         self._nav_lock = threading.Lock()
-        self._executed = threading.Condition()
-        self._last_executed: ExecutedAction | None = None
-        self._configs: dict[int, list[float]] = {}
-        self._learner_step = -1
-        self._command_ids = itertools.count(1)
-        self._command_pub = self.create_publisher(ActionCommand, '/ginko/action_command',
-                                                  STREAM_QOS)
-        # The 2,000-per-second streams are subscribed from the first navigation on: a planner
-        # that has not navigated yet costs the lock-step wander nothing.
-        self._stream_subs: list = []
-        self.create_subscription(LearnerStatus, '/ginko/learner/status', self._on_status, 10,
-                                 callback_group=self._stream_group)
-        self._get_model = self.create_client(GetModel, '/ginko/get_model',
-                                             callback_group=self._client_group)
+        self._link: LockstepLink | None = None
+        self._nav_step = -1
         self._get_world = self.create_client(GetWorld, '/ginko/sim/get_world',
                                              callback_group=self._client_group)
         self._active_plan_pub = self.create_publisher(ActivePlan, '/ginko/active_plan',
@@ -131,7 +119,7 @@ class PlannerNode(Node):
         self._assist_pub = self.create_publisher(AssistanceRequest,
                                                  '/ginko/assistance/request', LATCHED_QOS)
         self.create_service(Assist, '/ginko/assist', self._on_assist,
-                            callback_group=self._stream_group)
+                            callback_group=self._assist_group)
         self._assist_answer: list[str] | None = None
         self._assist_event = threading.Event()
         self._assist_id = 0
@@ -201,52 +189,24 @@ class PlannerNode(Node):
         return response
 
     # --- navigation ---------------------------------------------------------------------------
-    def _on_executed(self, msg: ExecutedAction) -> None:
-        if msg.source != 'planner':
-            return
-        with self._executed:
-            self._last_executed = msg
-            self._executed.notify_all()
-
-    def _on_config_step(self, msg: Configuration) -> None:
-        with self._executed:
-            self._configs[msg.step] = list(msg.values)
-            if len(self._configs) > 64:
-                self._configs.pop(min(self._configs))
-            self._configuration = list(msg.values)
-
-    def _on_status(self, msg: LearnerStatus) -> None:
-        with self._executed:
-            self._learner_step = msg.last_step
-            self._executed.notify_all()
-
     def current_configuration(self) -> list[float]:
         """The robot's configuration now, from the simulator (the stream may not be followed)."""
-        if self._stream_subs and self._configuration is not None:
-            return list(self._configuration)
         try:
             world = self._call(self._get_world, GetWorld.Request(), timeout=5.0)
         except NavigationAborted as err:
             raise GinkoError(f'empty start and no current configuration: {err}; give a start')
         return list(world.configuration.values)
 
-    def _follow_streams(self) -> None:
-        """Subscribe to the configuration and executed-action streams (once, at the first
-        navigation: destroying subscriptions under a spinning MultiThreadedExecutor is unsafe)."""
-        if self._stream_subs:
-            return
-        self._stream_subs = [
-            self.create_subscription(ExecutedAction, '/ginko/executed_action',
-                                     self._on_executed, STREAM_QOS,
-                                     callback_group=self._stream_group),
-            self.create_subscription(Configuration, '/ginko/configuration',
-                                     self._on_config_step, STREAM_QOS,
-                                     callback_group=self._stream_group)]
-        deadline = time.monotonic() + 5.0
-        while time.monotonic() < deadline and not all(
-                sub.get_publisher_count() > 0 for sub in self._stream_subs):
-            time.sleep(0.01)
-        time.sleep(0.1)  # let the reliable readers finish matching the writers
+    def _open_link(self) -> LockstepLink:
+        """The navigation thread's link (made at the first navigation, kept: its topics stay
+        matched, and a planner that never navigates costs the lock-step wander nothing)."""
+        if self._link is None:
+            self._link = LockstepLink(self.context)
+            if not self._link.wait_for_world(10.0):
+                raise NavigationAborted('the simulator\'s topics did not match in 10 s')
+        link = self._link
+        link.spin_until(lambda: False, 0.0)  # take what queued up since the last task
+        return link
 
     def _accept_goal(self, goal) -> GoalResponse:
         # Goals are validated in the task itself, so a bad one ends with a message saying why.
@@ -265,36 +225,29 @@ class PlannerNode(Node):
             future = client.call_async(request)
             done = threading.Event()
             future.add_done_callback(lambda _: done.set())
-            if done.wait(min(2.0, max(deadline - time.monotonic(), 0.1))):
+            if done.wait(min(2.0, max(deadline - time.monotonic(), 0.1))) and \
+                    future.result() is not None:  # None: the answer was lost; ask again
                 return future.result()
             if time.monotonic() >= deadline:
                 raise NavigationAborted(f'{client.srv_name} did not answer in {timeout:.0f} s')
 
     def world_step(self, action: str) -> list[float]:
-        """Execute one action in lock-step: command, wait for the simulator's answer."""
-        command = ActionCommand(action=action, id=next(self._command_ids), source='planner')
-        command.header.stamp = self.get_clock().now().to_msg()
-        timeout = self.get_parameter('step_timeout').value
-        with self._executed:
-            self._command_pub.publish(command)
-            ok = self._executed.wait_for(
-                lambda: self._last_executed is not None
-                and self._last_executed.command_id == command.id, timeout)
-            if not ok:
-                raise NavigationAborted(f'the simulator did not execute {action} in {timeout} s')
-            executed = self._last_executed
-            if not executed.success:
-                raise NavigationAborted(f'the simulator rejected {action}: {executed.message}')
-            self._executed.wait_for(lambda: executed.step in self._configs, timeout)
-            self._nav_step = executed.step
-            return list(self._configs[executed.step])
+        """Execute one action in lock-step through the navigation thread's own link."""
+        try:
+            step, values = self._link.step(action, self.get_parameter('step_timeout').value)
+        except LinkError as err:
+            raise NavigationAborted(str(err)) from None
+        self._nav_step = step
+        return values
 
     def model_for_navigation(self):
         """The learner's model once it learned every step this task took (one service call)."""
-        step = getattr(self, '_nav_step', -1)
-        with self._executed:
-            self._executed.wait_for(lambda: self._learner_step >= step, 2.0)
-        response = self._call(self._get_model, GetModel.Request())
+        link, step = self._link, self._nav_step
+        link.spin_until(lambda: link.learner_step >= step, 2.0)
+        try:
+            response = link.call(link.get_model, GetModel.Request(), 10.0)
+        except LinkError as err:
+            raise NavigationAborted(str(err)) from None
         if not response.success:
             raise NavigationAborted(f'the learner gave no model: {response.message}')
         self._model_msg = response.model
@@ -354,22 +307,28 @@ class PlannerNode(Node):
         result = NavigateToRegion.Result()
         with self._nav_lock:
             try:
-                self._follow_streams()
-                return self._run_navigation(goal_handle, request, result)
+                link = self._open_link()
+                return self._run_navigation(goal_handle, request, result, link)
             except (GinkoError, NavigationAborted) as err:
                 result.success, result.message = False, str(err)
             except (TypeError, ValueError, OverflowError) as err:
                 result.success, result.message = False, f'invalid goal: {err}'
             finally:
-                self._plan_id = getattr(self, '_plan_id', 0)
-                done = ActivePlan(plan_id=self._plan_id, active=False)
-                done.header.stamp = self.get_clock().now().to_msg()
-                self._active_plan_pub.publish(done)
-            goal_handle.abort()
+                if self.context.ok():  # not when the node is shutting down under the task
+                    self._plan_id = getattr(self, '_plan_id', 0)
+                    done = ActivePlan(plan_id=self._plan_id, active=False)
+                    done.header.stamp = self.get_clock().now().to_msg()
+                    self._active_plan_pub.publish(done)
+            if self.context.ok():
+                goal_handle.abort()
             return result
 
-    def _run_navigation(self, goal_handle, request, result):
-        world = self._call(self._get_world, GetWorld.Request())
+    def _run_navigation(self, goal_handle, request, result, link: LockstepLink):
+        try:
+            world = link.call(link.get_world, GetWorld.Request(), 10.0)
+        except LinkError as err:
+            raise NavigationAborted(str(err)) from None
+        self._nav_step = world.configuration.step
         self._actions = list(world.actions)
         dim = len(world.sensor_names)
         if len(request.goal_lower) != dim or len(request.goal_upper) != dim:

@@ -114,6 +114,8 @@ class SimClient:
         command = self._command
         command.id = self._next_id
         command.action = action
+        now = time.time_ns()  # the stamp tells a resend from a new command with the same id
+        command.header.stamp.sec, command.header.stamp.nanosec = divmod(now, 1_000_000_000)
         self._next_id += 1
         self._command_pub.publish(command)
         return command.id

@@ -14,6 +14,9 @@ Interface (all names absolute so remapping the node's namespace does not split t
 
 Modes: ``lockstep`` (each command is one step and exactly one Configuration) and ``realtime``
 (a timer at ``rate_hz`` executes the held action; an empty action stops the robot).
+In lock-step mode a command that repeats its source's last one (same nonzero ``id``, same
+``header.stamp``) is a resend after a lost answer: its ExecutedAction is published again and
+nothing moves. Commands with ``id`` 0 (e.g. from ``ros2 topic pub``) always execute.
 
 Exit codes: 0 on SIGINT or SIGTERM, 2 on a bad world file or parameter (one error line).
 """
@@ -142,6 +145,9 @@ class SimNode(Node):
         self._step = 0
         self._episode = 0
         self._held: tuple[int, str, int, str] | None = None  # realtime: index, name, id, source
+        # Lock-step: the last command of each source and what answered it, so that a resend
+        # (same nonzero id and stamp, after a lost answer) is answered again, not executed again.
+        self._answered: dict[str, tuple[tuple[int, int, int], tuple]] = {}
         self._clock = self.get_clock()
         self._config_msg = conversions.make_configuration(self._names, self._frame_id)
         self._executed_msg = conversions.make_executed_action(self._frame_id)
@@ -216,12 +222,37 @@ class SimNode(Node):
             if action == '' and self._mode == 'realtime':
                 self._held = None  # stop
                 return
-            self._reject(action, msg.id, msg.source, self._unknown_action_message(action))
+            if not (msg.id and self._answer_again(msg)):
+                self._reject(action, msg.id, msg.source, self._unknown_action_message(action))
+                if msg.id:
+                    self._remember_answer(msg)
             return
         if self._mode == 'realtime':
             self._held = (index, action, msg.id, msg.source)
             return
+        if msg.id and self._answer_again(msg):
+            return
         self._execute(index, action, msg.id, msg.source)
+        if msg.id:
+            self._remember_answer(msg)
+
+    def _answer_again(self, msg: ActionCommand) -> bool:
+        """Re-publish the answer of a resent command (lost answers are resent, never re-run)."""
+        last = self._answered.get(msg.source)
+        if last is None or last[0] != (msg.id, msg.header.stamp.sec, msg.header.stamp.nanosec):
+            return False
+        step, episode, action, success, message = last[1]
+        self._executed_pub.publish(conversions.fill_executed_action(
+            self._executed_msg, step=step, episode=episode, action=action, command_id=msg.id,
+            source=msg.source, success=success, message=message,
+            nanoseconds=self._clock.now().nanoseconds))
+        return True
+
+    def _remember_answer(self, msg: ActionCommand) -> None:
+        answer = self._executed_msg
+        self._answered[msg.source] = (
+            (msg.id, msg.header.stamp.sec, msg.header.stamp.nanosec),
+            (answer.step, answer.episode, answer.action, answer.success, answer.message))
 
     def _execute(self, index: int, action: str, command_id: int, source: str) -> None:
         """One action step: physics, then its Configuration, then its ExecutedAction."""

@@ -168,6 +168,36 @@ def test_bad_commands_are_rejected_and_the_node_keeps_running(
     assert 'rejected command' in node.log()
 
 
+def test_a_resent_command_is_answered_again_not_executed_again(
+        start_node: StartNode, client: SimClient) -> None:
+    """Lost answers are recovered by resending: same id and stamp, one step, two answers."""
+    node = start_node('-p', 'world:=default')
+    client.wait_for_simulator(timeout_sec=20.0)
+    settle_reset(client)
+    client.executed.clear()
+    first = client.step('move_right')
+    command_id = client.send('move_up')
+    answer = client.executed_for(command_id)
+    client._command_pub.publish(client._command)  # the same command again: a resend
+    client.spin_until(lambda: sum(e.command_id == command_id for e in client.executed) == 2)
+    spin_for(client, 0.3)
+    again = [e for e in client.executed if e.command_id == command_id]
+    assert len(again) == 2 and again[0].step == again[1].step == answer.step == first.step + 1
+    assert [c.step for c in client.configurations] == [answer.step]  # moved once
+    assert list(client.get_world().configuration.values) == [1.2, 1.2]
+    # A new stamp with the same id is a new command (e.g. a restarted commander).
+    client._next_id = command_id
+    assert list(client.step('move_up').values) == [1.2, 1.4]
+    # Commands with id 0 (ros2 topic pub) always execute.
+    for expected_y in (1.6, 1.8):
+        client._command.id, client._command.action = 0, 'move_up'
+        client._command.header.stamp.sec = client._command.header.stamp.nanosec = 0
+        client._command_pub.publish(client._command)
+        client.spin_until(lambda: client.latest is not None
+                          and math.isclose(client.latest.values[1], expected_y))
+    assert node.poll() is None
+
+
 def test_reset_validates_and_starts_a_new_episode(start_node: StartNode,
                                                   client: SimClient) -> None:
     node = start_node('-p', 'world:=default')
