@@ -26,6 +26,7 @@ ACTIONS = ('/ginko/navigate',)
 RECORDER_READY = 'the recorder (subscribed to the streams)'
 DOMAIN_LOCK_DIR = Path('/tmp/ginko-domains')
 MAX_DOMAIN = 232  # Fast DDS cannot open the ports of higher domains
+RESTART_EPISODES = 1_000_000  # a simulator restarted k times numbers its episodes from k * this
 
 
 class SessionError(Exception):
@@ -232,7 +233,11 @@ class GinkoSession:
             node.restarts += 1
             if node.name == 'ginko_recorder':
                 node.parameters['append'] = True  # continue the bag in a new split file
+            if node.name == 'ginko_sim':  # the robot is back at its start: a new episode
+                node.parameters['first_episode'] = RESTART_EPISODES * node.restarts
             self._launch(node)
+            if node.name == 'ginko_sim':
+                self._reset_when_ready()
             line = (f'{node.name} exited with code {rc}; restarted '
                     f'(restart {node.restarts} of {self.max_restarts})')
             done.append(line)
@@ -240,6 +245,21 @@ class GinkoSession:
         if done:
             self._write_session_file()
         return done
+
+    def _reset_when_ready(self, timeout: float = 30.0) -> None:
+        """Reset a restarted simulator once it answers: its start configuration went out
+        before the learner and the recorder matched it, and without it the first step would
+        not be an experience."""
+        probe = _Probe(self.domain)
+        try:
+            deadline = time.monotonic() + timeout
+            while time.monotonic() < deadline and not (
+                    probe.ready('/ginko/sim/get_world') and probe.ready('/ginko/sim/reset')):
+                pass
+            time.sleep(0.5)  # let the subscribers' readers match the new writers
+            probe.reset()
+        finally:
+            probe.close()
 
     def stop(self, timeout: float = 10.0) -> None:
         """SIGTERM every node, the recorder last so it records the others' last words."""
@@ -273,7 +293,10 @@ class GinkoSession:
                                    'restarts': n.restarts, 'parameters': n.parameters}
                           for n in self.nodes},
                 'events': self.events}
-        (self.out / 'session.json').write_text(json.dumps(info, indent=2) + '\n')
+        # Atomically: tools and tests read it while the session rewrites it.
+        tmp = self.out / '.session.json.tmp'
+        tmp.write_text(json.dumps(info, indent=2) + '\n')
+        os.replace(tmp, self.out / 'session.json')
 
     def node(self, name: str) -> NodeProcess:
         for node in self.nodes:

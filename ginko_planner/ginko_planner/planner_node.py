@@ -36,7 +36,8 @@ from ginko_learner.errors import GinkoError
 from ginko_planner.conversions import plan_to_msgs
 from ginko_planner.lockstep import LinkError, LockstepLink
 from ginko_planner.navigation import NavigationLimits, Navigator
-from ginko_planner.oqb import PlanningModel, goal_box, plan
+from ginko_planner.oqb import (ROBUST_CLEARANCE_STEPS, PlanningModel, goal_box,
+                               nominal_behaviours, plan, step_length)
 
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -177,10 +178,19 @@ class PlannerNode(Node):
         # actions' nominal behaviours hold (the plan's message then begins 'optimistic:');
         # clearance: plans pass obstructions with a few steps of room (see ginko_planner.oqb).
         optimistic = self.get_parameter('optimistic').value
+        # The nominal behaviours and the step length are read off the model once per
+        # PlanningModel: what plan() computes from them when given None, which took ~3 ms of
+        # every request on a 500-region model (bench/plan_latency.py).
+        readings = getattr(self, '_plan_readings', None)
+        if readings is None or readings[0] is not pm:
+            nominal = nominal_behaviours(pm.model)
+            readings = self._plan_readings = (pm, nominal, step_length(pm.model, nominal))
+        _, nominal, margin = readings
         result = plan(pm, start, goal,
                       max_depth=request.max_depth or self.get_parameter('max_depth').value,
                       max_nodes=self.get_parameter('max_nodes').value, cost=cost,
-                      optimistic=optimistic, clearance=None if optimistic else 0.0)
+                      optimistic=optimistic, nominal=nominal, margin=margin,
+                      clearance=ROBUST_CLEARANCE_STEPS * margin if optimistic else 0.0)
         response.success = True
         response.message = result.reason
         response.steps = plan_to_msgs(result)

@@ -94,6 +94,10 @@ PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
                                   floating=(0.1, 1000.0))),
     'step_size': (0.0, _descriptor("Distance of one action step; 0 keeps the world's.",
                                    floating=(0.0, 100.0))),
+    'first_episode': (0, _descriptor(
+        'Episode number of the start configuration; resets count on from it (a restarted '
+        'simulator is given a fresh one, so that (episode, step) stays unique in a run).',
+        integer=(0, 2**32 - 1))),
     'seed': (-1, _descriptor("Seed of sensor noise and slip; -1 keeps the world's.",
                              integer=(-1, 2**31 - 1))),
     'noise_scale': (1.0, _descriptor(
@@ -143,7 +147,7 @@ class SimNode(Node):
         self._names = world.sensor_names
         self._action_index = {name: i for i, name in enumerate(world.action_names)}
         self._step = 0
-        self._episode = 0
+        self._episode = params['first_episode']
         self._held: tuple[int, str, int, str] | None = None  # realtime: index, name, id, source
         # Lock-step: the last command of each source and what answered it, so that a resend
         # (same nonzero id and stamp, after a lost answer) is answered again, not executed again.

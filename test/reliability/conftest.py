@@ -1,0 +1,114 @@
+"""Fixtures of the reliability tests: the graph tests' `ginko_up`, and graphs on more domains.
+
+A conftest is not importable with pytest's importlib import mode, so test/graph/conftest.py is
+loaded from its path and its `UpProcess` and `ginko_up` re-exported (pytest registers a fixture
+function found in a conftest's namespace). The root conftest (test/conftest.py, already loaded
+by pytest) hands out domains: `more_domains` takes further ones from the same band, so they
+never collide with `ros_domain`.
+"""
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import sys
+from pathlib import Path
+from types import ModuleType
+from typing import Callable, Iterator
+
+import pytest
+
+HERE = Path(__file__).resolve().parent
+REPO = HERE.parents[1]
+
+
+def _load(path: Path, name: str) -> ModuleType:
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    assert spec.loader is not None
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+_graph = _load(REPO / 'test' / 'graph' / 'conftest.py', 'ginko_reliability_graph_conftest')
+UpProcess = _graph.UpProcess
+ginko_up = _graph.ginko_up
+
+
+def _root_conftest(config: pytest.Config) -> ModuleType:
+    """The test/conftest.py module pytest loaded (its domain counter is this run's)."""
+    root = (REPO / 'test' / 'conftest.py').resolve()
+    for plugin in config.pluginmanager.get_plugins():
+        file = getattr(plugin, '__file__', None)
+        if file and Path(file).resolve() == root:
+            return plugin
+    raise RuntimeError(f'{root} is not loaded as a conftest')
+
+
+@pytest.fixture
+def more_domains(request: pytest.FixtureRequest, ros_domain: int) -> Callable[[], int]:
+    """Further domains from this process's band, distinct from ``ros_domain``."""
+    next_domain = _root_conftest(request.config).next_domain
+
+    def take() -> int:
+        domain = next_domain()
+        assert domain != ros_domain and domain <= 232, domain
+        return domain
+
+    return take
+
+
+@pytest.fixture
+def ginko_up_on(tmp_path: Path) -> Iterator[Callable[..., UpProcess]]:
+    """``start(domain, name, env, *extra)``: `scripts/ginko up` on a domain into
+    tmp_path/<name>, with the environment given; every one is stopped at teardown."""
+    started: list[UpProcess] = []
+
+    def start(domain: int, name: str, env: dict, *extra: str) -> UpProcess:
+        env = dict(env, ROS_DOMAIN_ID=str(domain))
+        up = UpProcess(domain, tmp_path / name, env, list(extra))
+        started.append(up)
+        return up
+
+    yield start
+    for up in started:
+        up.stop()
+
+
+def node_pid(up: UpProcess, name: str) -> int:
+    """A node's PID from the run folder's session.json."""
+    return int(up.session()['nodes'][name]['pid'])
+
+
+def rss_kib(pid: int) -> int:
+    """Resident set size of a process (VmRSS in /proc/PID/status), in KiB."""
+    for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+        if line.startswith('VmRSS:'):
+            return int(line.split()[1])
+    raise AssertionError(f'no VmRSS for process {pid}')
+
+
+def environ_of(pid: int) -> dict[str, str]:
+    """The environment a process was started with (/proc/PID/environ)."""
+    raw = Path(f'/proc/{pid}/environ').read_bytes()
+    return dict(item.split('=', 1) for item in raw.decode(errors='replace').split('\0')
+                if '=' in item)
+
+
+def alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+@pytest.fixture(scope='session')
+def kit() -> ModuleType:
+    """This module's helpers (node_pid, rss_kib, environ_of, alive) for the test modules."""
+    return sys.modules[__name__]
+
+
+def json_lines(text: str) -> list[dict]:
+    return [json.loads(line) for line in text.splitlines() if line.startswith('{')]
