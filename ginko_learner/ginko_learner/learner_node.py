@@ -32,7 +32,9 @@ from ginko_learner.journal import ExperienceJournal
 from ginko_learner.memory import RegionMemory
 from ginko_learner.replay import (apply_relearn, check_relearn, memory_from_parameters,
                                   replay_journal)
+from ginko_learner.streams import take_queued
 
+BATCH_PERIOD = 0.002  # s the spin loop pauses between wake-ups
 STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         depth=10000, durability=DurabilityPolicy.VOLATILE)
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
@@ -113,10 +115,13 @@ class LearnerNode(Node):
         self._names_warned = False
         self._published_version = -1
 
-        self.create_subscription(Configuration, '/ginko/configuration', self._on_configuration,
-                                 STREAM_QOS)
-        self.create_subscription(ExecutedAction, '/ginko/executed_action', self._on_executed,
-                                 STREAM_QOS)
+        # Each stream callback also takes whatever else is queued on both streams (see
+        # ginko_learner.streams): one executor wake-up per batch instead of one per message.
+        self._streams = [
+            self.create_subscription(Configuration, '/ginko/configuration',
+                                     self._on_configuration_batch, STREAM_QOS),
+            self.create_subscription(ExecutedAction, '/ginko/executed_action',
+                                     self._on_executed_batch, STREAM_QOS)]
         self._model_pub = self.create_publisher(ModelMsg, '/ginko/model', LATCHED_QOS)
         self._marker_pub = self.create_publisher(MarkerArray, '/ginko/region_markers',
                                                  LATCHED_QOS)
@@ -153,6 +158,18 @@ class LearnerNode(Node):
                 'initial_model': load_initial_model(self._params['initial_model']).as_dict()}
 
     # --- topics ---------------------------------------------------------------------------
+    def _on_configuration_batch(self, msg: Configuration) -> None:
+        self._on_configuration(msg)
+        self._take_queued()
+
+    def _on_executed_batch(self, msg: ExecutedAction) -> None:
+        self._on_executed(msg)
+        self._take_queued()
+
+    def _take_queued(self) -> None:
+        take_queued(((self._streams[0], self._on_configuration),
+                     (self._streams[1], self._on_executed)))
+
     def _on_configuration(self, msg: Configuration) -> None:
         if list(msg.names) != self._sensor_names:
             if not self._names_warned:
@@ -313,6 +330,7 @@ def main(args: list[str] | None = None) -> int:
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+            time.sleep(BATCH_PERIOD)  # let messages queue up: taken in batches
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except GinkoError as err:

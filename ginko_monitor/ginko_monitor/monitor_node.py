@@ -14,6 +14,7 @@ trip per step); this node is the graph-level view of them, for users, tools and 
 from __future__ import annotations
 
 import sys
+import time
 from dataclasses import dataclass
 
 import rclpy
@@ -25,9 +26,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ginko_learner.box import Box
 from ginko_learner.errors import GinkoError
+from ginko_learner.streams import take_queued
 from ginko_monitor.monitors import MonitorEvent as Event
 from ginko_monitor.monitors import SimpleMonitor
 
+BATCH_PERIOD = 0.002  # s the spin loop pauses between wake-ups
 STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         depth=1000)
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
@@ -78,8 +81,8 @@ class MonitorNode(Node):
                                                 LATCHED_QOS)
         self._plan_client = self.create_client(PlanSrv, '/ginko/plan')
         self.create_subscription(ActivePlan, '/ginko/active_plan', self._on_plan, LATCHED_QOS)
-        self.create_subscription(Configuration, '/ginko/configuration', self._on_configuration,
-                                 STREAM_QOS)
+        self._configurations = self.create_subscription(
+            Configuration, '/ginko/configuration', self._on_configuration_batch, STREAM_QOS)
         self.create_subscription(Experience, '/ginko/learner/misclassified',
                                  self._on_misclassified, QoSProfile(depth=100))
         self.counts = {e.value: 0 for e in Event}
@@ -105,6 +108,11 @@ class MonitorNode(Node):
         self._plan_msg = msg
         self._index = 0
         self._exited = False
+
+    def _on_configuration_batch(self, msg: Configuration) -> None:
+        """This configuration and every one queued behind it (ginko_learner.streams)."""
+        self._on_configuration(msg)
+        take_queued(((self._configurations, self._on_configuration),))
 
     def _on_configuration(self, msg: Configuration) -> None:
         if self._plan is None or self._goal is None:
@@ -168,6 +176,7 @@ def main(args: list[str] | None = None) -> int:
         executor.add_node(node)
         while rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
+            time.sleep(BATCH_PERIOD)  # let configurations queue up: taken in batches
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
