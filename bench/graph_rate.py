@@ -33,8 +33,11 @@ if role == 'pong':
     pub = node.create_publisher(UInt64, '/pp/pong', qos)
     node.create_subscription(UInt64, '/pp/ping', lambda m: pub.publish(m), qos)
     print('ready', flush=True)
-    while rclpy.ok():
-        rclpy.spin_once(node, timeout_sec=0.1)
+    try:
+        while rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except Exception:  # shut down by SIGTERM (ExternalShutdownException): the end
+        pass
 else:
     got = [0]
     pub = node.create_publisher(UInt64, '/pp/ping', qos)
