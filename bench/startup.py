@@ -9,13 +9,18 @@ from each of /ginko/plan, /ginko/get_model and /ginko/sim/get_world (asked as so
 discovered, again when an answer is lost). Then ``up`` is stopped with SIGTERM by PID and
 waited for; the node PIDs of its session.json are checked to be gone. The peer, in the same
 run and alternating with ``up``: one bare rclpy process (``std_srvs/Trigger`` server, a
-single-threaded ``spin_once`` loop) timed the same way to its first answer. Every probe uses a
-fresh rclpy context made before the clock starts. Target (issue 9): under 5 s.
+single-threaded ``spin_once`` loop) timed the same way to its first answer, and four such
+processes started at once (as ``up`` starts its four nodes) to the last first answer: on this
+machine Fast DDS with localhost-only discovery sometimes sees a participant of such a group only
+at its first periodic announcement, about 3 s late, which shows there as it does in ``up``.
+Every probe uses a fresh rclpy context made before the clock starts. Target (issue 9): under
+5 s.
 
 Usage (in the project environment, e.g. after ``eval "$(scripts/ginko env)"``):
     bench/startup.py [--repeats 3] [--domain 122]
 The last line is one JSON object: up_ready_s (median to 'GINKO is up'), up_ready_max_s,
-bare_node_ready_s (median), services_ready_s (median to all three answering), repeats.
+bare_node_ready_s (median), services_ready_s (median to all three answering),
+bare_4_nodes_ready_s (median), repeats.
 """
 from __future__ import annotations
 
@@ -40,7 +45,9 @@ SERVICES = ('/ginko/sim/get_world', '/ginko/get_model', '/ginko/plan')
 UP_LINE = 'GINKO is up'
 TARGET_S = 5.0
 
+# argv[1]: the service name.
 BARE_SERVER = r'''
+import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from std_srvs.srv import Trigger
@@ -53,7 +60,7 @@ def answer(request, response):
     return response
 
 
-node.create_service(Trigger, '/bench/trigger', answer)
+node.create_service(Trigger, sys.argv[1], answer)
 executor = SingleThreadedExecutor()
 executor.add_node(node)
 try:
@@ -243,28 +250,36 @@ def up_once(domain: int, out: Path, timeout: float, env: dict[str, str]) -> dict
     plan = probe.responses.get('/ginko/plan')
     return {'first_line_s': first, 'up_s': up_s, 'services': dict(probe.answered),
             'services_s': max(probe.answered.values()), 'stop_s': stop_s, 'exit_code': code,
-            'plan_success': bool(plan and plan.success)}
+            'plan_success': bool(plan and plan.success),
+            'plan_message': getattr(plan, 'message', ''),
+            'resent': sum(probe.sends.values()) - len(services)}
 
 
-def bare_once(domain: int, timeout: float, env: dict[str, str]) -> float:
-    """Seconds from starting one bare rclpy server process to its first answer here."""
+def bare_once(domain: int, timeout: float, env: dict[str, str], count: int = 1) -> float:
+    """Seconds from starting ``count`` bare rclpy server processes at once to the last first
+    answer here."""
     from std_srvs.srv import Trigger
-    probe = Probe(domain, {'/bench/trigger': (Trigger, Trigger.Request())})
+    names = [f'/bench/trigger_{k}' for k in range(count)]
+    probe = Probe(domain, {name: (Trigger, Trigger.Request()) for name in names})
+    processes = []
     try:
         t0 = time.perf_counter()
-        process = start([sys.executable, '-c', BARE_SERVER], env, stdout=subprocess.DEVNULL,
-                        stderr=subprocess.PIPE, text=True)
-        while not probe.answered:
-            if process.poll() is not None:
-                err = (process.stderr.read() or '').strip().splitlines()
-                raise BenchError(f'the bare rclpy server exited with code {process.returncode}: '
-                                 f'{err[-1] if err else "(no output)"}')
+        processes = [start([sys.executable, '-c', BARE_SERVER, name], env,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                     for name in names]
+        while len(probe.answered) < count:
+            for process in processes:
+                if process.poll() is not None:
+                    err = (process.stderr.read() or '').strip().splitlines()
+                    raise BenchError(f'a bare rclpy server exited with code '
+                                     f'{process.returncode}: {err[-1] if err else "(no output)"}')
             if time.perf_counter() - t0 > timeout:
-                raise BenchError(f'the bare rclpy server did not answer in {timeout:.0f} s')
+                raise BenchError(f'the bare rclpy servers did not answer in {timeout:.0f} s')
             probe.poll(t0)
-        ready = probe.answered['/bench/trigger']
-        stop(process, 10.0)
+        ready = max(probe.answered.values())
     finally:
+        for process in processes:
+            stop(process, 10.0)
         probe.close()
     return ready
 
@@ -314,6 +329,7 @@ def main() -> int:
     tmp = Path(tempfile.mkdtemp(prefix='ginko-startup-'))
     ups: list[dict] = []
     bares: list[float] = []
+    bares4: list[float] = []
     failure = None
     try:
         check_setup(args.domain)
@@ -322,6 +338,7 @@ def main() -> int:
             _, lock = acquire_domain(args.domain)  # ours while the bare node uses the domain
             try:
                 bares.append(bare_once(args.domain, args.timeout, env))
+                bares4.append(bare_once(args.domain, args.timeout, env, count=4))
             finally:
                 lock.close()
             out = tmp / f'up-{k + 1}'
@@ -355,10 +372,11 @@ def main() -> int:
               'pass' if max(services_ready) < TARGET_S else 'FAIL'),
              (f"'{UP_LINE}' printed", up_ready, 'pass' if max(up_ready) < TARGET_S else 'FAIL'),
              ('SIGTERM to exit (stop)', [u['stop_s'] for u in ups], ''),
-             ('bare rclpy node process: first answer', bares, '')]
+             ('bare rclpy node process: first answer', bares, ''),
+             ('4 bare node processes at once: all answer', bares4, '')]
     runs = ''.join(f'{"run " + str(k + 1):>8}' for k in range(args.repeats))
     print(f'scripts/ginko up --no-record, domain {args.domain}, {args.repeats} repeats, seconds '
-          f'from process start (python {sys.executable}); bare node alternating')
+          f'from process start (python {sys.executable}); bare nodes alternating')
     print(f'{"what":<44}{runs} {"median":>8} {"max":>8}  target < {TARGET_S:g} s')
     for name, values, verdict in rows:
         cells = ''.join(f'{v:>8.2f}' for v in values)
@@ -366,12 +384,17 @@ def main() -> int:
     print(f"'{UP_LINE}' median {med(up_ready):.2f} s, max {max(up_ready):.2f} s: "
           f"{'pass' if max(up_ready) < TARGET_S else 'FAIL'} (< {TARGET_S:g} s); "
           f'{med(up_ready) / med(bares):.1f}x the bare node; exit codes on SIGTERM '
-          f'{[u["exit_code"] for u in ups]}; first /ginko/plan answers '
-          f'{"succeeded" if all(u["plan_success"] for u in ups) else "not all succeeded"}')
+          f'{[u["exit_code"] for u in ups]}; requests asked again (answer lost): '
+          f'{sum(u["resent"] for u in ups)}')
+    others = sorted({u['plan_message'].split(':')[0] for u in ups if not u['plan_success']})
+    print(f'first /ginko/plan answers: {sum(u["plan_success"] for u in ups)} of {len(ups)} with '
+          f'a plan' + (f'; the others said {", ".join(repr(m) for m in others)}' if others
+                       else ''))
     print(json.dumps({'up_ready_s': round(med(up_ready), 3),
                       'up_ready_max_s': round(max(up_ready), 3),
                       'bare_node_ready_s': round(med(bares), 3),
                       'services_ready_s': round(med(services_ready), 3),
+                      'bare_4_nodes_ready_s': round(med(bares4), 3),
                       'repeats': args.repeats}))
     return 0
 

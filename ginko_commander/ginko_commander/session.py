@@ -138,8 +138,9 @@ class GinkoSession:
         import yaml
         try:
             data = yaml.safe_load(path.read_text())
-        except (OSError, yaml.YAMLError) as err:
-            raise SessionError(f'params file {path} is not valid YAML: {err}') from err
+        except (OSError, yaml.YAMLError) as err:  # one line: the CLI prints it as its error
+            raise SessionError(f'params file {path} is not valid YAML: '
+                               f'{" ".join(str(err).split())}') from err
         if not isinstance(data, dict) or not all(
                 isinstance(v, dict) and isinstance(v.get('ros__parameters', {}), dict)
                 for v in data.values()):

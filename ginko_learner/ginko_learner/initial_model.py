@@ -165,8 +165,8 @@ def load_initial_model(path: Union[str, Path]) -> InitialModel:
         raise ModelFileError(f'{p}: initial model is not UTF-8 text') from err
     try:
         data = yaml.safe_load(text)
-    except yaml.YAMLError as err:
-        raise ModelFileError(f'{p}: not valid YAML: {err}') from err
+    except yaml.YAMLError as err:  # on one line: CLIs print it as their one-line error
+        raise ModelFileError(f'{p}: not valid YAML: {" ".join(str(err).split())}') from err
     try:
         return initial_model_from_dict(data)
     except ModelFileError as err:

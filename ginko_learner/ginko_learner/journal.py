@@ -31,7 +31,7 @@ def _decode(line: str, where: str) -> Experience:
         exp = Experience(int(d['episode']), int(d['step']), str(d['action']),
                          tuple(float(v) for v in d['before']),
                          tuple(float(v) for v in d['after']))
-    except (ValueError, KeyError, TypeError) as err:
+    except (ValueError, KeyError, TypeError, OverflowError, RecursionError) as err:
         raise ModelFileError(f'{where}: not a journal line ({err})') from err
     if len(exp.before) != len(exp.after) or not all(
             math.isfinite(v) for v in exp.before + exp.after):
@@ -50,7 +50,7 @@ def _decode_event(line: str, where: str) -> dict:
         if not isinstance(event, dict) or not all(
                 isinstance(k, str) and isinstance(v, str) for k, v in event.items()):
             raise ValueError('relearn must map strategy names to strings')
-    except (ValueError, KeyError, TypeError) as err:
+    except (ValueError, KeyError, TypeError, RecursionError) as err:
         raise ModelFileError(f'{where}: not a journal line ({err})') from err
     return {'relearn': event}
 
@@ -60,10 +60,14 @@ def read_journal(path: Path | str) -> Iterator[Entry]:
     path = Path(path)
     if not path.exists():
         return
-    with path.open('r', encoding='utf-8') as f:
-        for number, line in enumerate(f, 1):
-            if not line.endswith('\n'):
+    with path.open('rb') as f:  # bytes: a line that is not UTF-8 is reported as that line
+        for number, raw in enumerate(f, 1):
+            if not raw.endswith(b'\n'):
                 return  # cut off by a crash mid-write: never acknowledged
+            try:
+                line = raw.decode('utf-8')
+            except UnicodeDecodeError as err:
+                raise ModelFileError(f'{path}:{number}: not a journal line ({err})') from err
             if line.startswith('{"relearn"'):
                 yield _decode_event(line, f'{path}:{number}')
             elif line.strip():

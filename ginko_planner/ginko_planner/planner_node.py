@@ -42,6 +42,11 @@ from ginko_planner.oqb import (ROBUST_CLEARANCE_STEPS, PlanningModel, goal_box,
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST, depth=1,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: /ginko/plan serves many clients at once: with the services default (KEEP_LAST 10) Fast DDS
+#: drops requests and answers once more than ten are queued (50 concurrent clients lost 4 %).
+PLAN_SERVICE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                              history=HistoryPolicy.KEEP_LAST, depth=1000,
+                              durability=DurabilityPolicy.VOLATILE)
 COSTS = ('steps', 'expected_steps')
 
 
@@ -104,7 +109,7 @@ class PlannerNode(Node):
         self._planning_model: PlanningModel | None = None
         self._configuration: list[float] | None = None
         self.create_subscription(ModelMsg, '/ginko/model', self._on_model, LATCHED_QOS)
-        self.create_service(PlanSrv, '/ginko/plan', self._plan)
+        self.create_service(PlanSrv, '/ginko/plan', self._plan, qos_profile=PLAN_SERVICE_QOS)
 
         # Navigation: the action's execute callback blocks its own thread for the whole task and
         # talks to the world through its own LockstepLink (see ginko_planner.lockstep).

@@ -475,6 +475,9 @@ def write_report(run_dirs: Sequence[Path], out: Optional[Path] = None, *, plans:
     if out.exists() and not out.is_dir():
         raise CommandError(f'--out {out} exists and is not a folder')
     out.mkdir(parents=True, exist_ok=True)
+    for name in (*FIGURES, 'report.json', 'report.md'):  # never write through a planted link
+        if (out / name).is_symlink():
+            raise CommandError(f'refusing to write {out / name}: it is a symbolic link')
     worlds = {r.world for r in runs}
     if len(worlds) > 1:
         raise CommandError(f'the runs are of different worlds {sorted(worlds)}: report them '

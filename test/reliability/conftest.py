@@ -9,11 +9,10 @@ never collide with `ros_domain`.
 from __future__ import annotations
 
 import importlib.util
-import json
 import os
 import sys
 from pathlib import Path
-from types import ModuleType
+from types import ModuleType, SimpleNamespace
 from typing import Callable, Iterator
 
 import pytest
@@ -61,13 +60,13 @@ def more_domains(request: pytest.FixtureRequest, ros_domain: int) -> Callable[[]
 
 @pytest.fixture
 def ginko_up_on(tmp_path: Path) -> Iterator[Callable[..., UpProcess]]:
-    """``start(domain, name, env, *extra)``: `scripts/ginko up` on a domain into
-    tmp_path/<name>, with the environment given; every one is stopped at teardown."""
+    """``start(domain, name, env, *extra)``: `scripts/ginko up --domain DOMAIN` into
+    tmp_path/<name>, with exactly the environment given (not waited for: call ``wait_ready``);
+    every one is stopped at teardown."""
     started: list[UpProcess] = []
 
     def start(domain: int, name: str, env: dict, *extra: str) -> UpProcess:
-        env = dict(env, ROS_DOMAIN_ID=str(domain))
-        up = UpProcess(domain, tmp_path / name, env, list(extra))
+        up = UpProcess(domain, tmp_path / name, dict(env), list(extra))
         started.append(up)
         return up
 
@@ -105,10 +104,27 @@ def alive(pid: int) -> bool:
 
 
 @pytest.fixture(scope='session')
+def bag_kit() -> SimpleNamespace:
+    """test/relearn/conftest.py's stream and bag helpers (wander_events, record, write_bag,
+    learner_parameters, String, PARAMETERS_TOPIC), a typestore for them, bench/experiment.py's
+    write_offline_run and a small recorded wander."""
+    relearn = _load(REPO / 'test' / 'relearn' / 'conftest.py',
+                    'ginko_reliability_relearn_conftest')
+    bench = _load(REPO / 'bench' / 'experiment.py', 'ginko_reliability_bench_experiment')
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    from ginko_bag.schemas import message_definition
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for name in ('ginko_msgs/msg/Configuration', 'ginko_msgs/msg/ExecutedAction',
+                 'ginko_msgs/msg/LearnerStatus'):
+        store.register(get_types_from_msg(message_definition(name).text, name))
+    recording = relearn.record(relearn.wander_events(400, 5))
+    return SimpleNamespace(relearn=relearn, store=store, recording=recording,
+                           write_offline_run=bench.write_offline_run)
+
+
+@pytest.fixture(scope='session')
 def kit() -> ModuleType:
     """This module's helpers (node_pid, rss_kib, environ_of, alive) for the test modules."""
     return sys.modules[__name__]
-
-
-def json_lines(text: str) -> list[dict]:
-    return [json.loads(line) for line in text.splitlines() if line.startswith('{')]

@@ -1,6 +1,6 @@
 """Sends random malformed and valid /ginko/plan requests to a running graph, several in flight.
 
-Usage: fuzz_client.py DOMAIN [--requests N] [--warmup W] [--in-flight K] [--seed S]
+Usage: fuzz_client.py DOMAIN [--requests N] [--warmup W] [--in-flight K] [--seed S] [--goals G]
 
 Each request has an expectation: ``fail`` (malformed: success false and a message), ``ok``
 (valid: success true) or ``any`` (legal but odd, e.g. a start far outside the room: answered,
@@ -8,6 +8,10 @@ and a message when it fails). After the first W requests are answered it prints
 ``{"event": "warmup", ...}`` and waits for a line on stdin (the test reads the planner's memory
 meanwhile); at the end it prints ``{"event": "done", ...}`` with every lost or wrong answer.
 A request not answered within --timeout seconds is lost: it is never sent again.
+
+--goals G draws valid goals from a pool of G (starts stay random): the planner caches what it
+derived from each goal (ginko_planner.oqb: 64 goal trees, up to 200,000 swept OQBs per planning
+model), so with every goal new its memory grows by design, some 4 KB per distinct goal.
 """
 from __future__ import annotations
 
@@ -34,8 +38,10 @@ UINT32_MAX = 2**32 - 1
 class Fuzzer:
     """Random requests: (kind, expectation, Plan.Request fields)."""
 
-    def __init__(self, seed: int) -> None:
+    def __init__(self, seed: int, goals: int = 0) -> None:
         self.rng = random.Random(seed)
+        self.pool: list[tuple[list[float], list[float]]] = []
+        self.pool = [self.goal() for _ in range(goals)]  # goals > 0: valid goals from a pool
 
     # -- valid parts ---------------------------------------------------------------------------
     def free_point(self) -> list[float]:
@@ -47,6 +53,9 @@ class Fuzzer:
                 return p
 
     def goal(self) -> tuple[list[float], list[float]]:
+        if self.pool:
+            lower, upper = self.rng.choice(self.pool)
+            return list(lower), list(upper)
         cx, cy = self.free_point()
         w, h = self.rng.uniform(0.1, 2.0), self.rng.uniform(0.1, 2.0)
         return [cx - w / 2, cy - h / 2], [cx + w / 2, cy + h / 2]
@@ -174,7 +183,7 @@ class Fuzzer:
             fields['goal_lower'] = [-INF, r.choice((-INF, 2.0))]
             fields['goal_upper'] = [INF, r.choice((INF, 5.0))]
         elif kind == 'goal_a_point':
-            p = self.free_point()
+            p = self.goal()[0]
             fields['goal_lower'], fields['goal_upper'] = list(p), list(p)
         elif kind == 'depth_one':
             fields['max_depth'] = 1
@@ -234,6 +243,8 @@ def main() -> int:
     parser.add_argument('--in-flight', type=int, default=8)
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--timeout', type=float, default=30.0)
+    parser.add_argument('--goals', type=int, default=0,
+                        help='valid goals from a pool of this many (0: every one new)')
     args = parser.parse_args()
 
     context = rclpy.Context()
@@ -260,7 +271,7 @@ def main() -> int:
                 return 1
             time.sleep(0.5)
 
-        fuzzer = Fuzzer(args.seed)
+        fuzzer = Fuzzer(args.seed, args.goals)
         pending: dict[int, tuple] = {}  # index -> (kind, expect, fields, sent_at, future)
         kinds: dict[str, int] = {}
         lost: list[dict] = []

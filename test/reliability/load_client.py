@@ -1,12 +1,18 @@
 """Many /ginko/plan clients at once: one node per thread, each with its own executor.
 
-Usage: load_client.py DOMAIN [--clients 50] [--requests 40] [--seed S] [--timeout 60]
+Usage: load_client.py DOMAIN [--clients 50] [--requests 40] [--seed S] [--timeout 60] [--depth D]
 
 Every thread makes its node, waits for /ginko/plan, waits for the others (a barrier), then sends
 its valid requests (random goals, explicit starts) one after the other, spinning its own
 SingleThreadedExecutor with spin_once until each answer comes. A request not answered within
 --timeout seconds is lost (never sent again). Prints one JSON line with the totals, every lost
 or wrong answer and each client's counts.
+
+--depth: the history depth of every client's QoS (default 0: rclpy's services default, 10).
+With Fast DDS every client of a service receives every answer and keeps the one for itself
+when it takes them, so with many busy clients a depth of 10 lets the others' answers push a
+client's own answer out of its history before its thread takes it (measured: 5 to 10 % of the
+answers of 8 to 20 such clients, with any server).
 """
 from __future__ import annotations
 
@@ -19,6 +25,7 @@ import time
 import rclpy
 from ginko_msgs.srv import Plan
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
 from fuzz_client import Fuzzer, describe  # this folder is on sys.path when run as a script
@@ -31,11 +38,18 @@ def main() -> int:
     parser.add_argument('--requests', type=int, default=40)
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--timeout', type=float, default=60.0)
+    parser.add_argument('--depth', type=int, default=0,
+                        help='history depth of the clients\' QoS (0: the services default, 10)')
     args = parser.parse_args()
 
     context = rclpy.Context()
     rclpy.init(context=context, domain_id=args.domain,
                signal_handler_options=SignalHandlerOptions.NO)
+    qos = {}
+    if args.depth:
+        qos['qos_profile'] = QoSProfile(depth=args.depth, history=HistoryPolicy.KEEP_LAST,
+                                        reliability=ReliabilityPolicy.RELIABLE,
+                                        durability=DurabilityPolicy.VOLATILE)
     barrier = threading.Barrier(args.clients, timeout=120.0)
     lock = threading.Lock()
     results: dict[int, dict] = {}
@@ -50,7 +64,7 @@ def main() -> int:
             node = rclpy.create_node(f'ginko_load_client_{i}', context=context)
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(node)
-            client = node.create_client(Plan, '/ginko/plan')
+            client = node.create_client(Plan, '/ginko/plan', **qos)
             if not client.wait_for_service(timeout_sec=60.0):
                 raise RuntimeError('/ginko/plan not available in 60 s')
             fuzzer = Fuzzer(args.seed * 1000 + i)

@@ -16,6 +16,10 @@ CLIENT = Path(__file__).with_name('fuzz_client.py')
 REQUESTS = 10_000
 WARMUP = 1_000
 MAX_GROWTH_KIB = 30 * 1024
+# Valid goals come from a pool: the planner caches what it derives from each goal, by design
+# (some 4 KB per distinct goal, up to 200,000 swept OQBs per planning model; fuzz_client.py),
+# so with every goal new its memory would grow with the number of requests without a leak.
+GOALS = 32
 
 
 def test_fuzzed_plan_requests_are_all_answered_and_the_planner_survives(ginko_up, ros_env, kit):
@@ -24,7 +28,7 @@ def test_fuzzed_plan_requests_are_all_answered_and_the_planner_survives(ginko_up
     started = time.monotonic()
     client = subprocess.Popen(
         [sys.executable, str(CLIENT), str(up.domain), '--requests', str(REQUESTS),
-         '--warmup', str(WARMUP), '--in-flight', '8', '--seed', '8'],
+         '--warmup', str(WARMUP), '--in-flight', '8', '--seed', '8', '--goals', str(GOALS)],
         env=ros_env, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
         text=True)
     try:
