@@ -1,10 +1,17 @@
-"""Shared fixtures: a private ROS domain per test, localhost-only discovery."""
+"""Shared fixtures: a private ROS domain per test, localhost-only discovery, and
+`scripts/ginko up` started as a user would (on that domain, stopped at the end)."""
 from __future__ import annotations
 
 import itertools
+import json
 import os
+import signal
+import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
+from typing import Callable, Iterator
 
 import pytest
 
@@ -41,6 +48,91 @@ def ros_env(ros_domain: int) -> dict[str, str]:
 def python() -> str:
     """The interpreter the tests run with (the project's venv)."""
     return sys.executable
+
+
+@pytest.fixture
+def more_domains(ros_domain: int) -> Callable[[], int]:
+    """Further domains from this process's band, distinct from ``ros_domain``."""
+
+    def take() -> int:
+        domain = next_domain()
+        assert domain != ros_domain and domain <= 232, domain
+        return domain
+
+    return take
+
+
+class UpProcess:
+    """A running `scripts/ginko up` and what it printed."""
+
+    def __init__(self, domain: int, out: Path, env: dict, extra: list[str] = ()) -> None:
+        self.domain, self.out = domain, out
+        self.lines: list[str] = []
+        self.proc = subprocess.Popen(
+            [str(REPO / 'scripts' / 'ginko'), 'up', '--domain', str(domain), '--out', str(out),
+             *extra], env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.append(line.rstrip('\n'))
+
+    def wait_ready(self, timeout: float = 120.0) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(line.startswith('GINKO is up') for line in self.lines):
+                return
+            if self.proc.poll() is not None:
+                break
+            time.sleep(0.1)
+        raise AssertionError('scripts/ginko up did not become ready:\n' + '\n'.join(self.lines))
+
+    def session(self) -> dict:
+        return json.loads((self.out / 'session.json').read_text())
+
+    def stop(self, timeout: float = 60.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGTERM)
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            return -9
+
+
+@pytest.fixture
+def ginko_up(ros_env, ros_domain, tmp_path) -> Iterator[Callable[..., UpProcess]]:
+    """``start(*extra, name='run')``: `scripts/ginko up` on the test's domain into
+    tmp_path/<name>, waited for until ready; every one is stopped at teardown."""
+    started: list[UpProcess] = []
+
+    def start(*extra: str, name: str = 'run') -> UpProcess:
+        up = UpProcess(ros_domain, tmp_path / name, ros_env, list(extra))
+        started.append(up)
+        up.wait_ready()
+        return up
+
+    yield start
+    for up in started:
+        up.stop()
+
+
+@pytest.fixture
+def ginko_up_on(tmp_path: Path) -> Iterator[Callable[..., UpProcess]]:
+    """``start(domain, name, env, *extra)``: `scripts/ginko up --domain DOMAIN` into
+    tmp_path/<name>, with exactly the environment given (not waited for: call ``wait_ready``);
+    every one is stopped at teardown."""
+    started: list[UpProcess] = []
+
+    def start(domain: int, name: str, env: dict, *extra: str) -> UpProcess:
+        up = UpProcess(domain, tmp_path / name, dict(env), list(extra))
+        started.append(up)
+        return up
+
+    yield start
+    for up in started:
+        up.stop()
 
 
 def _hypothesis_profile() -> None:

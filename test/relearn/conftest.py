@@ -1,4 +1,4 @@
-"""Fixtures of the relearn tests: recorded streams, a simulated live learner, bags, `ginko up`.
+"""Fixtures of the relearn tests: recorded streams, a simulated live learner, bags.
 
 A stream is what a bag of a run holds for relearning: ``(topic, message, log_time)`` of the
 learner's parameters, configurations, executed actions and relearn records. ``record`` plays
@@ -9,15 +9,11 @@ so the memory it returns is the one the live learner would have had.
 from __future__ import annotations
 
 import json
-import os
-import signal
 import subprocess
 import sys
-import threading
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterator, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 import pytest
@@ -300,61 +296,6 @@ def ginko(*args: str, timeout: float = 300.0, env: dict | None = None
     """Run scripts/ginko as a user would."""
     return subprocess.run([str(GINKO), *args], capture_output=True, text=True, timeout=timeout,
                           env=env, cwd=REPO)
-
-
-# -- a running graph ------------------------------------------------------------------------------
-
-
-class UpProcess:
-    """A running `scripts/ginko up` (stopped by PID with SIGTERM) and what it printed."""
-
-    def __init__(self, domain: int, out: Path, env: dict) -> None:
-        self.domain, self.out = domain, out
-        self.lines: list[str] = []
-        self.proc = subprocess.Popen(
-            [str(GINKO), 'up', '--domain', str(domain), '--out', str(out)], env=env,
-            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        threading.Thread(target=self._read, daemon=True).start()
-
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            self.lines.append(line.rstrip('\n'))
-
-    def wait_ready(self, timeout: float = 120.0) -> None:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if any(line.startswith('GINKO is up') for line in self.lines):
-                return
-            if self.proc.poll() is not None:
-                break
-            time.sleep(0.1)
-        raise AssertionError('scripts/ginko up did not become ready:\n' + '\n'.join(self.lines))
-
-    def stop(self, timeout: float = 60.0) -> int:
-        if self.proc.poll() is None:
-            os.kill(self.proc.pid, signal.SIGTERM)
-        try:
-            return self.proc.wait(timeout=timeout)
-        except subprocess.TimeoutExpired:
-            os.kill(self.proc.pid, signal.SIGKILL)
-            return self.proc.wait()
-
-
-@pytest.fixture
-def ginko_up(ros_env: dict, tmp_path: Path) -> Iterator[Callable[[int, str], UpProcess]]:
-    """Start `scripts/ginko up` on a domain into tmp_path/<name>; stopped at teardown."""
-    started: list[UpProcess] = []
-
-    def start(domain: int, name: str = 'run') -> UpProcess:
-        env = dict(ros_env, ROS_DOMAIN_ID=str(domain))
-        up = UpProcess(domain, tmp_path / name, env)
-        started.append(up)
-        up.wait_ready()
-        return up
-
-    yield start
-    for up in started:
-        up.stop()
 
 
 @pytest.fixture(scope='session')

@@ -90,7 +90,7 @@ def test_a_recorded_run_relearns_offline_exactly_and_replays_onto_a_fresh_learne
         kit, ginko_up, ros_domain, ros_env):
     from ginko_commander import GinkoCommander
 
-    up = ginko_up(ros_domain, 'run')
+    up = ginko_up(name='run')
     with GinkoCommander(domain_id=ros_domain) as commander:
         _record_run(commander)
         served = commander.get_model()
@@ -125,7 +125,7 @@ def test_a_recorded_run_relearns_offline_exactly_and_replays_onto_a_fresh_learne
     # Online: the bag replayed onto fresh graphs, as fast as acknowledged and at recorded pace.
     recorded = _journal_experiences(run)
     for name, pace in (('fast', ['--fast']), ('paced', ['--rate', '3'])):
-        fresh = ginko_up(ros_domain, f'replay-{name}')
+        fresh = ginko_up(name=f'replay-{name}')
         done = kit.ginko('replay', str(run), '--domain', str(ros_domain), *pace, env=ros_env)
         assert done.returncode == 0, done.stdout + done.stderr
         assert f'acknowledged {STEPS} of the {STEPS} experiences' in done.stdout, done.stdout

@@ -1,10 +1,5 @@
-"""Fixtures of the reliability tests: the graph tests' `ginko_up`, and graphs on more domains.
-
-A conftest is not importable with pytest's importlib import mode, so test/graph/conftest.py is
-loaded from its path and its `UpProcess` and `ginko_up` re-exported (pytest registers a fixture
-function found in a conftest's namespace). The root conftest (test/conftest.py, already loaded
-by pytest) hands out domains: `more_domains` takes further ones from the same band, so they
-never collide with `ros_domain`.
+"""Helpers of the reliability tests (`kit`, `bag_kit`); `ginko_up`, `ginko_up_on` and
+`more_domains` are the root conftest's (test/conftest.py).
 """
 from __future__ import annotations
 
@@ -13,7 +8,6 @@ import os
 import sys
 from pathlib import Path
 from types import ModuleType, SimpleNamespace
-from typing import Callable, Iterator
 
 import pytest
 
@@ -30,52 +24,7 @@ def _load(path: Path, name: str) -> ModuleType:
     return module
 
 
-_graph = _load(REPO / 'test' / 'graph' / 'conftest.py', 'ginko_reliability_graph_conftest')
-UpProcess = _graph.UpProcess
-ginko_up = _graph.ginko_up
-
-
-def _root_conftest(config: pytest.Config) -> ModuleType:
-    """The test/conftest.py module pytest loaded (its domain counter is this run's)."""
-    root = (REPO / 'test' / 'conftest.py').resolve()
-    for plugin in config.pluginmanager.get_plugins():
-        file = getattr(plugin, '__file__', None)
-        if file and Path(file).resolve() == root:
-            return plugin
-    raise RuntimeError(f'{root} is not loaded as a conftest')
-
-
-@pytest.fixture
-def more_domains(request: pytest.FixtureRequest, ros_domain: int) -> Callable[[], int]:
-    """Further domains from this process's band, distinct from ``ros_domain``."""
-    next_domain = _root_conftest(request.config).next_domain
-
-    def take() -> int:
-        domain = next_domain()
-        assert domain != ros_domain and domain <= 232, domain
-        return domain
-
-    return take
-
-
-@pytest.fixture
-def ginko_up_on(tmp_path: Path) -> Iterator[Callable[..., UpProcess]]:
-    """``start(domain, name, env, *extra)``: `scripts/ginko up --domain DOMAIN` into
-    tmp_path/<name>, with exactly the environment given (not waited for: call ``wait_ready``);
-    every one is stopped at teardown."""
-    started: list[UpProcess] = []
-
-    def start(domain: int, name: str, env: dict, *extra: str) -> UpProcess:
-        up = UpProcess(domain, tmp_path / name, dict(env), list(extra))
-        started.append(up)
-        return up
-
-    yield start
-    for up in started:
-        up.stop()
-
-
-def node_pid(up: UpProcess, name: str) -> int:
+def node_pid(up, name: str) -> int:
     """A node's PID from the run folder's session.json."""
     return int(up.session()['nodes'][name]['pid'])
 
