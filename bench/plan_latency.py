@@ -43,38 +43,11 @@ import tempfile
 import time
 from pathlib import Path
 
+from benchkit import BARE_SERVER, BenchError, check_modules, die_with_parent
+
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 PROG = 'plan_latency'
 
-# argv[1]: the service name; argv[2]: 'single' (the peer) or 'multi' (planner_node's executor,
-# MultiThreadedExecutor(num_threads=4), to tell the executor's share of the overhead).
-BARE_SERVER = r'''
-import sys
-import rclpy
-from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
-                             SingleThreadedExecutor)
-from std_srvs.srv import Trigger
-rclpy.init()
-node = rclpy.create_node('bench_bare_trigger_server_' + sys.argv[2])
-
-
-def answer(request, response):
-    response.success = True
-    return response
-
-
-node.create_service(Trigger, sys.argv[1], answer)
-executor = (MultiThreadedExecutor(num_threads=4) if sys.argv[2] == 'multi'
-            else SingleThreadedExecutor())
-executor.add_node(node)
-try:
-    while rclpy.ok():
-        executor.spin_once(timeout_sec=0.1)
-except (KeyboardInterrupt, ExternalShutdownException):
-    pass
-finally:
-    rclpy.try_shutdown()
-'''
 
 
 PROFILED_PLANNER = r'''
@@ -97,19 +70,6 @@ sys.exit(code)
 '''
 
 
-class BenchError(Exception):
-    """Set-up missing or a process that did not start or answer; the message says which."""
-
-
-def _die_with_parent() -> None:
-    """In the child: SIGTERM when this bench dies, even by SIGKILL (Linux PR_SET_PDEATHSIG)."""
-    try:
-        import ctypes
-        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)
-    except (OSError, AttributeError):
-        pass
-
-
 class Processes:
     """The processes this bench starts; ``stop_all`` ends each by PID (SIGTERM, then SIGKILL)."""
 
@@ -122,7 +82,7 @@ class Processes:
         try:
             process = subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT,
                                        stdin=subprocess.DEVNULL, start_new_session=True,
-                                       preexec_fn=_die_with_parent)
+                                       preexec_fn=die_with_parent)
         finally:
             log.close()
         self.started.append((name, process))
@@ -382,22 +342,13 @@ def run(args: argparse.Namespace, processes: Processes) -> dict:
 
 def check_setup() -> None:
     """One clear line when the project environment or a package is missing."""
-    import importlib.util
-    for module, what in (('rclpy', 'rclpy (the ROS 2 wheels)'),
-                         ('std_srvs.srv', 'std_srvs'),
-                         ('ginko_msgs.srv', 'ginko_msgs (the built workspace)'),
-                         ('ginko_planner.planner_node', 'ginko_planner'),
-                         ('ginko_learner.memory', 'ginko_learner'),
-                         ('ginko_sim.physics', 'ginko_sim'),
-                         ('ginko_monitor.explorer', 'ginko_monitor')):
-        try:
-            found = importlib.util.find_spec(module) is not None
-        except (ImportError, ValueError):
-            found = False
-        if not found:
-            raise BenchError(f'{what} is not importable: run in the project environment, '
-                             'e.g. `eval "$(scripts/ginko env)"` first (and `scripts/ginko '
-                             'setup` once)')
+    check_modules((('rclpy', 'rclpy (the ROS 2 wheels)'),
+                   ('std_srvs.srv', 'std_srvs'),
+                   ('ginko_msgs.srv', 'ginko_msgs (the built workspace)'),
+                   ('ginko_planner.planner_node', 'ginko_planner'),
+                   ('ginko_learner.memory', 'ginko_learner'),
+                   ('ginko_sim.physics', 'ginko_sim'),
+                   ('ginko_monitor.explorer', 'ginko_monitor')))
 
 
 def main() -> int:

@@ -37,6 +37,8 @@ import threading
 import time
 from pathlib import Path
 
+from benchkit import BARE_SERVER, BenchError, check_modules, die_with_parent
+
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 PROG = 'startup'
 ROOT = Path(__file__).resolve().parents[1]
@@ -45,45 +47,6 @@ SERVICES = ('/ginko/sim/get_world', '/ginko/get_model', '/ginko/plan')
 UP_LINE = 'GINKO is up'
 TARGET_S = 5.0
 
-# argv[1]: the service name.
-BARE_SERVER = r'''
-import sys
-import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
-from std_srvs.srv import Trigger
-rclpy.init()
-node = rclpy.create_node('bench_bare_trigger_server')
-
-
-def answer(request, response):
-    response.success = True
-    return response
-
-
-node.create_service(Trigger, sys.argv[1], answer)
-executor = SingleThreadedExecutor()
-executor.add_node(node)
-try:
-    while rclpy.ok():
-        executor.spin_once(timeout_sec=0.1)
-except (KeyboardInterrupt, ExternalShutdownException):
-    pass
-finally:
-    rclpy.try_shutdown()
-'''
-
-
-class BenchError(Exception):
-    """Set-up missing or a process that did not start, answer or stop; the message says why."""
-
-
-def _die_with_parent() -> None:
-    """In the child: SIGTERM when this bench dies, even by SIGKILL (Linux PR_SET_PDEATHSIG)."""
-    try:
-        import ctypes
-        ctypes.CDLL('libc.so.6', use_errno=True).prctl(1, signal.SIGTERM)
-    except (OSError, AttributeError):
-        pass
 
 
 STARTED: list[subprocess.Popen] = []
@@ -92,7 +55,7 @@ STARTED: list[subprocess.Popen] = []
 
 def start(argv: list[str], env: dict[str, str], **kwargs) -> subprocess.Popen:
     process = subprocess.Popen(argv, env=env, stdin=subprocess.DEVNULL,
-                               start_new_session=True, preexec_fn=_die_with_parent, **kwargs)
+                               start_new_session=True, preexec_fn=die_with_parent, **kwargs)
     STARTED.append(process)
     return process
 
@@ -286,18 +249,9 @@ def bare_once(domain: int, timeout: float, env: dict[str, str], count: int = 1) 
 
 def check_setup(domain: int) -> None:
     """One clear line when the environment is missing or the domain is taken."""
-    import importlib.util
-    for module, what in (('rclpy', 'rclpy (the ROS 2 wheels)'), ('std_srvs.srv', 'std_srvs'),
-                         ('ginko_msgs.srv', 'ginko_msgs (the built workspace)'),
-                         ('ginko_commander.session', 'ginko_commander')):
-        try:
-            found = importlib.util.find_spec(module) is not None
-        except (ImportError, ValueError):
-            found = False
-        if not found:
-            raise BenchError(f'{what} is not importable: run in the project environment, '
-                             'e.g. `eval "$(scripts/ginko env)"` first (and `scripts/ginko '
-                             'setup` once)')
+    check_modules((('rclpy', 'rclpy (the ROS 2 wheels)'), ('std_srvs.srv', 'std_srvs'),
+                   ('ginko_msgs.srv', 'ginko_msgs (the built workspace)'),
+                   ('ginko_commander.session', 'ginko_commander')))
     if not GINKO.is_file():
         raise BenchError(f'{GINKO} is missing')
     from ginko_commander.session import SessionError, acquire_domain
