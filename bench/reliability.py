@@ -48,7 +48,11 @@ def _parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument('--rate', type=float, default=1000.0, help='stream rate in Hz')
     parser.add_argument('--domain', type=int, default=206,
                         help='ROS_DOMAIN_ID of the graph; the stream uses the next one')
-    return parser.parse_args(argv)
+    args = parser.parse_args(argv)
+    if args.fuzz < 0 or args.seconds <= 0 or args.rate <= 0 or not 0 <= args.domain <= 231:
+        parser.error('--fuzz must be >= 0, --seconds and --rate > 0, --domain 0..231 (the '
+                     'stream uses domain + 1)')
+    return args
 
 
 class Up:
