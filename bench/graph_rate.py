@@ -2,15 +2,22 @@
 """The paper's wander through the real node graph, beside the same run in one process and a bare
 rclpy lock-step ping-pong between two processes (the limit a lock-step graph works against).
 
+The limit is the ping-pong with rclpy's EventsExecutor at both ends, the executor the lock-step
+pair of the graph (explorer and simulator) uses; the same ping-pong with the default
+SingleThreadedExecutor is printed beside it. Both figures, and the graph's, time the loop only
+(from the first message to the last answer): start-up and discovery are left out of all three,
+and the explorer process's whole time is printed apart.
+
 Run: scripts/ginko env-wrapped python, e.g. `eval "$(scripts/ginko env)"; python bench/graph_rate.py`
 Last line: one JSON object with graph_steps_per_s, inproc_steps_per_s, pingpong_steps_per_s,
-ratio_to_limit (graph over ping-pong).
+pingpong_single_steps_per_s, ratio_to_limit (graph over the EventsExecutor ping-pong).
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -25,9 +32,16 @@ import sys, time, rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import UInt64
-role, steps = sys.argv[1], int(sys.argv[2])
+role, steps, kind = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 rclpy.init()
 node = Node('pp_' + role)
+if kind == 'events':
+    from rclpy.experimental import EventsExecutor
+    executor = EventsExecutor()
+else:
+    from rclpy.executors import SingleThreadedExecutor
+    executor = SingleThreadedExecutor()
+executor.add_node(node)
 qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 if role == 'pong':
     pub = node.create_publisher(UInt64, '/pp/pong', qos)
@@ -35,7 +49,7 @@ if role == 'pong':
     print('ready', flush=True)
     try:
         while rclpy.ok():
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
     except Exception:  # shut down by SIGTERM (ExternalShutdownException): the end
         pass
 else:
@@ -43,7 +57,7 @@ else:
     pub = node.create_publisher(UInt64, '/pp/ping', qos)
     node.create_subscription(UInt64, '/pp/pong', lambda m: got.__setitem__(0, m.data), qos)
     while pub.get_subscription_count() == 0 or node.count_publishers('/pp/pong') == 0:
-        rclpy.spin_once(node, timeout_sec=0.05)
+        executor.spin_once(timeout_sec=0.05)
     time.sleep(0.5)
     msg = UInt64()
     t = time.perf_counter()
@@ -51,18 +65,20 @@ else:
         msg.data = i
         pub.publish(msg)
         while got[0] != i:
-            rclpy.spin_once(node, timeout_sec=1.0)
+            executor.spin_once(timeout_sec=1.0)
     print(steps / (time.perf_counter() - t), flush=True)
 '''
 
 
-def pingpong(steps: int, domain: int) -> float:
+def pingpong(steps: int, domain: int, kind: str) -> float:
+    """Steps/s of a bare lock-step ping-pong; ``kind``: the executor of both ends, 'events'
+    (rclpy's EventsExecutor, as the explorer and the simulator use) or 'single'."""
     env = {**os.environ, 'ROS_DOMAIN_ID': str(domain)}
-    pong = subprocess.Popen([sys.executable, '-c', PINGPONG, 'pong', '0'], env=env,
+    pong = subprocess.Popen([sys.executable, '-c', PINGPONG, 'pong', '0', kind], env=env,
                             stdout=subprocess.PIPE, text=True)
     try:
         assert pong.stdout.readline().strip() == 'ready'
-        out = subprocess.run([sys.executable, '-c', PINGPONG, 'ping', str(steps)], env=env,
+        out = subprocess.run([sys.executable, '-c', PINGPONG, 'ping', str(steps), kind], env=env,
                              capture_output=True, text=True, timeout=600, check=True)
         return float(out.stdout.strip().splitlines()[-1])
     finally:
@@ -105,9 +121,15 @@ def graph(steps: int, seed: int, domain: int, record: bool) -> dict:
                 [sys.executable, '-m', 'ginko_monitor.explorer_node', '--ros-args',
                  '-p', f'steps:={steps}', '-p', f'seed:={seed}'],
                 env=session.env, capture_output=True, text=True, timeout=3600)
-            wander_s = time.perf_counter() - t
+            process_s = time.perf_counter() - t
             if run.returncode != 0:
                 raise RuntimeError(f'explorer failed: {run.stderr[-2000:]}')
+            # The explorer times its own loop, from the first command to the last answer: the
+            # span the ping-pong's figure covers too (both leave out start-up and discovery).
+            timed = re.search(r'wandered (\d+) steps in ([0-9.]+) s', run.stderr + run.stdout)
+            if timed is None or int(timed.group(1)) != steps:
+                raise RuntimeError(f'the explorer did not report its wander: {run.stderr[-2000:]}')
+            wander_s = float(timed.group(2))
             deadline = time.monotonic() + 120
             learned = 0
             while time.monotonic() < deadline:
@@ -119,8 +141,9 @@ def graph(steps: int, seed: int, domain: int, record: bool) -> dict:
             caught_up_s = time.perf_counter() - t
     finally:
         session.stop()
-    return {'steps_per_s': steps / wander_s, 'learned': learned,
-            'learner_caught_up_s': caught_up_s, 'wander_s': wander_s, 'out': str(out)}
+    return {'steps_per_s': steps / wander_s, 'learned': learned, 'process_s': process_s,
+            'learner_caught_up_s': caught_up_s - (process_s - wander_s), 'wander_s': wander_s,
+            'out': str(out)}
 
 
 def main() -> None:
@@ -130,22 +153,27 @@ def main() -> None:
     parser.add_argument('--domain', type=int, default=230)
     parser.add_argument('--no-record', action='store_true')
     args = parser.parse_args()
-    pp = pingpong(args.steps, args.domain - 1)
+    pp = pingpong(args.steps, args.domain - 1, 'events')
+    pp_single = pingpong(args.steps, args.domain - 1, 'single')
     ip = inproc(args.steps, args.seed)
     g = graph(args.steps, args.seed, args.domain, not args.no_record)
-    rows = [('bare rclpy ping-pong, 2 processes (limit)', pp),
+    rows = [('bare rclpy ping-pong, 2 processes, EventsExecutor (limit)', pp),
+            ('bare rclpy ping-pong, SingleThreadedExecutor', pp_single),
             ('GINKO graph: explorer -> sim -> learner' + ('' if args.no_record else ' + recorder'),
              g['steps_per_s']),
             ('pure modules in one process', ip)]
     print(f'{args.steps} lock-step steps, seed {args.seed}')
-    print(f'{"what":<56} {"steps/s":>10} {"vs limit":>9}')
+    print(f'{"what":<60} {"steps/s":>10} {"vs limit":>9}')
     for name, rate in rows:
-        print(f'{name:<56} {rate:>10.0f} {rate / pp:>8.2f}x')
+        print(f'{name:<60} {rate:>10.0f} {rate / pp:>8.2f}x')
+    print(f'explorer process {g["process_s"]:.1f} s in all, of which the timed wander '
+          f'{g["wander_s"]:.1f} s (the rest: its start-up and discovery)')
     print(f'learner acknowledged {g["learned"]} of {args.steps} experiences '
           f'{g["learner_caught_up_s"] - g["wander_s"]:.2f} s after the wander ended')
     print(json.dumps({'graph_steps_per_s': round(g['steps_per_s'], 1),
                       'inproc_steps_per_s': round(ip, 1),
                       'pingpong_steps_per_s': round(pp, 1),
+                      'pingpong_single_steps_per_s': round(pp_single, 1),
                       'ratio_to_limit': round(g['steps_per_s'] / pp, 3),
                       'learned': g['learned'], 'steps': args.steps}))
 

@@ -9,6 +9,7 @@
 
   <exec_depend>ginko_msgs</exec_depend>
   <exec_depend>ginko_learner</exec_depend>
+  <exec_depend>ginko_sim</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

@@ -30,6 +30,8 @@ from ginko_learner.experience import ExperienceBuilder
 from ginko_learner.initial_model import load_initial_model
 from ginko_learner.journal import ExperienceJournal
 from ginko_learner.memory import RegionMemory
+from ginko_learner.relearn import (CdrError, ConfigurationFields, ExecutedActionFields,
+                                   decode_configuration, decode_executed_action)
 from ginko_learner.replay import (apply_relearn, check_relearn, memory_from_parameters,
                                   replay_journal)
 from ginko_learner.streams import take_queued
@@ -117,11 +119,14 @@ class LearnerNode(Node):
 
         # Each stream callback also takes whatever else is queued on both streams (see
         # ginko_learner.streams): one executor wake-up per batch instead of one per message.
+        # The streams are taken raw and decoded here (ginko_learner.relearn, as from a bag):
+        # rclpy's conversion to Python messages was the learner's largest cost per step.
         self._streams = [
             self.create_subscription(Configuration, '/ginko/configuration',
-                                     self._on_configuration_batch, STREAM_QOS),
+                                     self._on_configuration_batch, STREAM_QOS, raw=True),
             self.create_subscription(ExecutedAction, '/ginko/executed_action',
-                                     self._on_executed_batch, STREAM_QOS)]
+                                     self._on_executed_batch, STREAM_QOS, raw=True)]
+        self._undecodable: dict[str, int] = {}
         self._model_pub = self.create_publisher(ModelMsg, '/ginko/model', LATCHED_QOS)
         self._marker_pub = self.create_publisher(MarkerArray, '/ginko/region_markers',
                                                  LATCHED_QOS)
@@ -158,19 +163,43 @@ class LearnerNode(Node):
                 'initial_model': load_initial_model(self._params['initial_model']).as_dict()}
 
     # --- topics ---------------------------------------------------------------------------
-    def _on_configuration_batch(self, msg: Configuration) -> None:
-        self._on_configuration(msg)
+    def _on_configuration_batch(self, data: bytes) -> None:
+        self._on_raw_configuration(data)
         self._take_queued()
 
-    def _on_executed_batch(self, msg: ExecutedAction) -> None:
-        self._on_executed(msg)
+    def _on_executed_batch(self, data: bytes) -> None:
+        self._on_raw_executed(data)
         self._take_queued()
 
     def _take_queued(self) -> None:
-        take_queued(((self._streams[0], self._on_configuration),
-                     (self._streams[1], self._on_executed)))
+        take_queued(((self._streams[0], self._on_raw_configuration),
+                     (self._streams[1], self._on_raw_executed)))
 
-    def _on_configuration(self, msg: Configuration) -> None:
+    def _on_raw_configuration(self, data: bytes) -> None:
+        try:
+            msg = decode_configuration(data)
+        except CdrError as err:
+            self._not_decoded('/ginko/configuration', err)
+            return
+        self._on_configuration(msg)
+
+    def _on_raw_executed(self, data: bytes) -> None:
+        try:
+            msg = decode_executed_action(data)
+        except CdrError as err:
+            self._not_decoded('/ginko/executed_action', err)
+            return
+        self._on_executed(msg)
+
+    def _not_decoded(self, topic: str, err: CdrError) -> None:
+        count = self._undecodable[topic] = self._undecodable.get(topic, 0) + 1
+        message = f'ignored {count} undecodable messages on {topic}; the last: {err}'
+        if count == 1:  # the first of each topic always; then at most one line in 5 s
+            self.get_logger().warning(message)
+        else:
+            self.get_logger().warning(message, throttle_duration_sec=5.0)
+
+    def _on_configuration(self, msg: Configuration | ConfigurationFields) -> None:
         if list(msg.names) != self._sensor_names:
             if not self._names_warned:
                 self._names_warned = True
@@ -195,7 +224,7 @@ class LearnerNode(Node):
 
         self._world_client.call_async(GetWorld.Request()).add_done_callback(done)
 
-    def _on_executed(self, msg: ExecutedAction) -> None:
+    def _on_executed(self, msg: ExecutedActionFields) -> None:
         if msg.success:
             self._learn(self._builder.add_action(msg.episode, msg.step, msg.action))
 

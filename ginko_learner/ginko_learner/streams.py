@@ -2,8 +2,8 @@
 
 An executor wake-up costs ~300 us a message in rclpy 7.1 on these machines; taking the rest of
 a subscription's queue inside its callback costs ~25 us a message. The learner and the monitor
-use this (the recorder does the same for raw messages). No rclpy import: it works on the
-subscriptions the node made.
+use this (the recorder does the same for raw messages). A raw subscription's queue is taken raw
+(bytes), like its callback's. No rclpy import: it works on the subscriptions the node made.
 """
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def take_queued(streams: Sequence[tuple[Any, Callable[[Any], None]]],
         for subscription, handle_message in streams:
             handle = subscription.handle
             with handle:
-                got = handle.take_message(subscription.msg_type, False)
+                got = handle.take_message(subscription.msg_type, subscription.raw)
             if got is not None:
                 handle_message(got[0])
                 handled += 1

@@ -8,6 +8,7 @@ the node wanders that many steps, reports on /ginko/explorer/status and exits 0.
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 
@@ -21,6 +22,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from ginko_monitor.explorer import Wanderer
+from ginko_sim.cdr import CdrError, CommandEncoder, ExecutedFields, decode_executed
+
+try:
+    from rclpy.experimental import EventsExecutor
+except ImportError:  # older rclpy
+    EventsExecutor = None
 
 STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         depth=1000, durability=DurabilityPolicy.VOLATILE)
@@ -54,8 +61,11 @@ class ExplorerNode(Node):
         self._learner_step: int | None = None
         self.create_subscription(LearnerStatus, '/ginko/learner/status', self._on_status, 10)
         self._status = self.create_publisher(String, '/ginko/explorer/status', LATCHED_QOS)
-        self.create_subscription(ExecutedAction, '/ginko/executed_action', self._on_executed,
-                                 STREAM_QOS)
+        # Both lock-step topics as bytes (ginko_sim.cdr): rclpy's message conversions were
+        # most of the explorer's own time per step.
+        self.create_subscription(ExecutedAction, '/ginko/executed_action', self._on_raw_executed,
+                                 STREAM_QOS, raw=True)
+        self.commands = CommandEncoder('explorer')
         self._world = self.create_client(GetWorld, '/ginko/sim/get_world')
         self._answered: int | None = None
         self.rejected = 0
@@ -68,7 +78,16 @@ class ExplorerNode(Node):
         return (max_ahead > 0 and self._learner_step is not None
                 and self._sim_step - self._learner_step > max_ahead)
 
-    def _on_executed(self, msg: ExecutedAction) -> None:
+    def _on_raw_executed(self, data: bytes) -> None:
+        try:
+            msg = decode_executed(data)
+        except CdrError as err:
+            self.get_logger().warning(f'undecodable answer ignored: {err}',
+                                      throttle_duration_sec=5.0)
+            return
+        self._on_executed(msg)
+
+    def _on_executed(self, msg: ExecutedFields) -> None:
         if msg.source == 'explorer' and msg.command_id > (self._answered or 0):  # not a resend's
             self._answered = msg.command_id
             self._sim_step = msg.step
@@ -105,7 +124,6 @@ def wander(node: ExplorerNode, executor, steps: int) -> int:
     _spin_until(executor, lambda: node._pub.get_subscription_count() > 0, 30.0)
     max_ahead = node.get_parameter('max_ahead').value
     _spin_until(executor, lambda: node._learner_step is not None, 2.0)  # is a learner there?
-    command = ActionCommand(source='explorer')
     start = time.monotonic()
     report = max(steps // 20, 1)
     for i in range(1, steps + 1):
@@ -114,10 +132,10 @@ def wander(node: ExplorerNode, executor, steps: int) -> int:
             node.get_logger().error('the learner stopped acknowledging experiences')
             node.publish_status(steps=i - 1, done=False, error='learner stopped acknowledging')
             return 1
-        command.id = i
-        command.action = wanderer.next_action()
-        now = time.time_ns()  # the stamp tells a resend from a new command with the same id
-        command.header.stamp.sec, command.header.stamp.nanosec = divmod(now, 1_000_000_000)
+        # the stamp tells a resend from a new command with the same id
+        sec, nanosec = divmod(time.time_ns(), 1_000_000_000)
+        command = node.commands.encode(action=wanderer.next_action(), command_id=i, sec=sec,
+                                       nanosec=nanosec)
         node._pub.publish(command)
         waited = 0.0
         while not _spin_until(executor, lambda: node._answered == i,
@@ -139,13 +157,24 @@ def wander(node: ExplorerNode, executor, steps: int) -> int:
     return 0
 
 
+def make_executor():
+    """rclpy's EventsExecutor where there is one, else the single-threaded executor.
+
+    The explorer is half of the lock-step loop: its executor's work is on the critical path of
+    every step (``bench/graph_rate.py``). ``GINKO_EXPLORER_EXECUTOR=single`` picks the other.
+    """
+    if EventsExecutor is not None and os.environ.get('GINKO_EXPLORER_EXECUTOR', '') != 'single':
+        return EventsExecutor()
+    return SingleThreadedExecutor()
+
+
 def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args)
     node = None
     rc = 0
     try:
         node = ExplorerNode()
-        executor = SingleThreadedExecutor()
+        executor = make_executor()
         executor.add_node(node)
         steps = node.get_parameter('steps').value
         if steps > 0:

@@ -26,6 +26,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ginko_learner.box import Box
 from ginko_learner.errors import GinkoError
+from ginko_learner.relearn import CdrError, ConfigurationFields, decode_configuration
 from ginko_learner.streams import take_queued
 from ginko_monitor.monitors import MonitorEvent as Event
 from ginko_monitor.monitors import SimpleMonitor
@@ -81,8 +82,12 @@ class MonitorNode(Node):
                                                 LATCHED_QOS)
         self._plan_client = self.create_client(PlanSrv, '/ginko/plan')
         self.create_subscription(ActivePlan, '/ginko/active_plan', self._on_plan, LATCHED_QOS)
+        # Raw: while no plan is monitored (a wander) a configuration is taken and dropped
+        # without being decoded at all; rclpy's conversion to a Python message was most of the
+        # monitor's cost per step.
         self._configurations = self.create_subscription(
-            Configuration, '/ginko/configuration', self._on_configuration_batch, STREAM_QOS)
+            Configuration, '/ginko/configuration', self._on_configuration_batch, STREAM_QOS,
+            raw=True)
         self.create_subscription(Experience, '/ginko/learner/misclassified',
                                  self._on_misclassified, QoSProfile(depth=100))
         self.counts = {e.value: 0 for e in Event}
@@ -109,12 +114,23 @@ class MonitorNode(Node):
         self._index = 0
         self._exited = False
 
-    def _on_configuration_batch(self, msg: Configuration) -> None:
+    def _on_configuration_batch(self, data: bytes) -> None:
         """This configuration and every one queued behind it (ginko_learner.streams)."""
-        self._on_configuration(msg)
-        take_queued(((self._configurations, self._on_configuration),))
+        self._on_raw_configuration(data)
+        take_queued(((self._configurations, self._on_raw_configuration),))
 
-    def _on_configuration(self, msg: Configuration) -> None:
+    def _on_raw_configuration(self, data: bytes) -> None:
+        if self._plan is None or self._goal is None:
+            return
+        try:
+            msg = decode_configuration(data)
+        except CdrError as err:
+            self.get_logger().warning(f'undecodable configuration ignored: {err}',
+                                      throttle_duration_sec=5.0)
+            return
+        self._on_configuration(msg)
+
+    def _on_configuration(self, msg: Configuration | ConfigurationFields) -> None:
         if self._plan is None or self._goal is None:
             return
         try:

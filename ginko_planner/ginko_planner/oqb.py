@@ -234,43 +234,78 @@ def _overlaps(a_lo: float, a_hi: float, b_lo: float, b_hi: float) -> bool:
     return a_lo < b_hi and a_hi > b_lo
 
 
+_Obstruction = tuple[tuple[float, ...], tuple[float, ...]]
+_Record = tuple[float, float, float, float, tuple[float, ...], tuple[float, ...]]
+
+
+def _sweep_records(obstructions: Sequence[_Obstruction], axis: int, sign: int
+                   ) -> tuple[_Record, ...]:
+    """Obstructions (nearest first) prepared for ``_sweep_pieces``, once per behaviour class.
+
+    Each record is (way, reach, lower and upper bound along the other sensor of a 2-D model,
+    lower, upper): the obstruction is on the way of a sweep entering the subgoal at ``entry``
+    when ``way`` < the signed entry (``entry`` for an increasing sensor, ``-entry`` for a
+    decreasing one), and a sweep it stops ends at ``reach``. The scan of a sweep is the
+    planner's inner loop (``bench/plan_latency.py``); this keeps it to a few comparisons per
+    obstruction. (Indexing the records by their faces, to skip those behind the entry, measured
+    slower: the plain scan rejects one in about 30 ns.)
+    """
+    other = 1 - axis if obstructions and len(obstructions[0][0]) == 2 else axis
+    out = []
+    for q_lo, q_hi in obstructions:
+        if sign > 0:
+            way, reach = q_lo[axis], q_hi[axis]
+        else:
+            way, reach = -q_hi[axis], q_lo[axis]
+        out.append((way, reach, q_lo[other], q_hi[other], q_lo, q_hi))
+    return tuple(out)
+
+
 def _sweep_pieces(lower: Sequence[float], upper: Sequence[float], axis: int, sign: int,
-                  obstructions: Sequence[tuple[tuple[float, ...], tuple[float, ...]]],
+                  records: Sequence[_Record],
                   clearance: float = 0.0) -> list[tuple[tuple[float, ...], tuple[float, ...]]]:
     """Swept OQBs of the box [lower, upper] for motion along ``axis`` in direction ``sign``.
 
     The subgoal's extension against the motion is cut at the nearest obstruction whose
-    cross-section meets it; where that obstruction covers only part of the cross-section, the
-    rest is swept again past it, keeping ``clearance`` from the obstruction's sides (see
-    ``PlanningModel``). Every obstruction is passed at most once per piece, so this ends.
-    ``obstructions`` must come nearest first for this sign (see ``_sort_obstructions``): the
-    first one that meets a piece is then the nearest. Pieces come out in a fixed order.
+    cross-section meets it (interiors: a face touching the cross-section does not cut); where
+    that obstruction covers only part of the cross-section, the rest is swept again past it,
+    keeping ``clearance`` from the obstruction's sides (see ``PlanningModel``). Every
+    obstruction is passed at most once per piece, so this ends. ``records`` are the
+    obstructions nearest first for this sign (``_sort_obstructions``, then ``_sweep_records``):
+    the first one on the way that meets a piece is then the nearest. Pieces come out in a
+    fixed order.
     """
     dim = len(lower)
     others = [j for j in range(dim) if j != axis]
+    other = others[0] if dim == 2 else -1
     out: list[tuple[tuple[float, ...], tuple[float, ...]]] = []
     stack = [(list(lower), list(upper))]
     entry = lower[axis] if sign > 0 else upper[axis]
+    signed_entry = entry if sign > 0 else -entry
     while stack:
         lo, hi = stack.pop()
         nearest = None
-        for q_lo, q_hi in obstructions:
-            if (q_lo[axis] >= entry) if sign > 0 else (q_hi[axis] <= entry):
-                continue  # not on the way to the subgoal
-            for j in others:
-                b_lo, b_hi = lo[j], hi[j]
-                if b_lo == b_hi:
-                    if not q_lo[j] < b_lo < q_hi[j]:
-                        break
-                elif not (q_lo[j] < b_hi and q_hi[j] > b_lo):
+        if dim == 2:  # the common case, without the loop over the other sensors
+            b_lo, b_hi = lo[other], hi[other]
+            for record in records:
+                if record[0] < signed_entry and record[2] < b_hi and record[3] > b_lo:
+                    nearest = record
                     break
-            else:
-                nearest = (q_lo, q_hi)
-                break
+        else:
+            for record in records:
+                if record[0] >= signed_entry:
+                    continue  # not on the way to the subgoal
+                q_lo, q_hi = record[4], record[5]
+                for j in others:
+                    if not (q_lo[j] < hi[j] and q_hi[j] > lo[j]):
+                        break
+                else:
+                    nearest = record
+                    break
         if nearest is None:
             reach = -math.inf if sign > 0 else math.inf
         else:
-            reach = nearest[1][axis] if sign > 0 else nearest[0][axis]
+            reach = nearest[1]
         if sign > 0 and reach < entry:
             lo_out = lo.copy()
             lo_out[axis] = reach
@@ -281,7 +316,7 @@ def _sweep_pieces(lower: Sequence[float], upper: Sequence[float], axis: int, sig
             out.append((tuple(lo), tuple(hi_out)))
         if nearest is None:
             continue
-        q_lo, q_hi = nearest
+        q_lo, q_hi = nearest[4], nearest[5]
         rest_lo, rest_hi = lo.copy(), hi.copy()
         for j in others:  # the cross-section minus the obstruction's, as disjoint boxes
             if q_lo[j] > rest_lo[j]:
@@ -335,7 +370,8 @@ def backproject_sweep(goal: Box, model: Model, action: str, behaviour: Behaviour
     obstructions = _sort_obstructions([(r.box.lower, r.box.upper) for r in regions
                                        if tuple(r.behaviour) != tuple(behaviour)], axis, sign)
     return [Box(lo, hi) for lo, hi in
-            _sweep_pieces(goal.lower, goal.upper, axis, sign, obstructions, clearance)]
+            _sweep_pieces(goal.lower, goal.upper, axis, sign,
+                          _sweep_records(obstructions, axis, sign), clearance)]
 
 
 def nominal_behaviours(model: Model) -> dict[str, Behaviour]:
@@ -548,7 +584,7 @@ class _BehaviourClass:
     axis: int
     sign: int
     rows: np.ndarray
-    obstructions: tuple[tuple[tuple[float, ...], tuple[float, ...]], ...]
+    records: tuple[_Record, ...]  # its obstructions, nearest first (``_sweep_records``)
 
 
 class PlanningModel:
@@ -686,7 +722,8 @@ class PlanningModel:
                 obstructions = _sort_obstructions(
                     [(self.regions[i].box.lower, self.regions[i].box.upper)
                      for i in rows if tuple(self.regions[i].behaviour) != b], axis, sign)
-                out.append(_BehaviourClass(action, b, axis, sign, members, obstructions))
+                out.append(_BehaviourClass(action, b, axis, sign, members,
+                                           _sweep_records(obstructions, axis, sign)))
         return tuple(out)
 
     def _class_mean(self, cls: _BehaviourClass) -> np.ndarray:
@@ -749,7 +786,7 @@ class PlanningModel:
                 oqb = oqb[si, mi]
             else:  # region meets subgoal: r.lower <= s.upper and -r.upper <= -s.lower
                 reach = -np.concatenate([subgoals[:, dim:], subgoals[:, :dim]], axis=1)
-                ok = (bounds[None] <= reach[:, None]).all(axis=2)
+                ok = _le_all(bounds[None], reach[:, None])
                 si, mi = ok.nonzero()
                 oqb = np.maximum(bounds[mi], subgoals[si] + penalty[mi])
             parts_si.append(si)
@@ -770,7 +807,7 @@ class PlanningModel:
                     pieces: list[list[float]] = []
                     for c, cls in enumerate(self.classes):
                         for p_lo, p_hi in _sweep_pieces(lo, hi, cls.axis, cls.sign,
-                                                        cls.obstructions, self.clearance):
+                                                        cls.records, self.clearance):
                             refs.append(base + c)
                             pieces.append(list(p_lo) + [-v for v in p_hi])
                     found = memo[key] = (refs, pieces)
@@ -902,14 +939,14 @@ class _Subgoals:
         keep = np.ones(len(cost), dtype=bool)
         for start in range(0, len(cost), step):  # bound the memory of the comparisons
             part = slice(start, start + step)
-            inside = (old[None] <= bounds[part, None]).all(axis=2)
+            inside = _le_all(old[None], bounds[part, None])
             inside &= self.cost[None, :n] <= cost[part, None] + _EPS
             keep[part] = ~inside.any(axis=1)
         idx = keep.nonzero()[0]
         if 1 < idx.size <= 4096:
             b = bounds[idx]
             c = cost[idx]
-            ins = (b[None, :] <= b[:, None]).all(axis=2)  # [i, j]: i lies inside j
+            ins = _le_all(b[None, :], b[:, None])  # [i, j]: i lies inside j
             order = np.arange(idx.size)
             earlier = order[None, :] < order[:, None]  # [i, j]: j comes before i
             dominates = ins & (c[None, :] <= c[:, None] + _EPS) & (
@@ -921,6 +958,18 @@ class _Subgoals:
             drop[first] = False
             keep[idx[drop]] = False
         return keep
+
+
+def _le_all(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(a <= b).all(axis=-1)`` for broadcast rows, one column at a time.
+
+    numpy reduces a short last axis slowly (55 us against 21 us for 20 x 60 pairs of 4-column
+    rows here), and these comparisons are most of a plan search's levels.
+    """
+    out = a[..., 0] <= b[..., 0]
+    for j in range(1, a.shape[-1]):
+        out &= a[..., j] <= b[..., j]
+    return out
 
 
 def _signed(box: Box) -> np.ndarray:
@@ -1138,7 +1187,7 @@ def _search_goal_tree(pm: PlanningModel, s: np.ndarray, goal: Box, max_depth: in
             tree.exhausted = ids.size == 0
         ids = tree.levels[depth]
         if ids.size:
-            holds = (nodes.bounds[ids] <= s_signed).all(axis=1)
+            holds = _le_all(nodes.bounds[ids], s_signed)
             if holds.any():
                 k = int(ids[int(holds.argmax())])
                 return ((float(depth), int(nodes.parent[k]), int(nodes.ref[k]), nodes.bounds[k]),
@@ -1253,7 +1302,7 @@ def _search_expected_steps(pm: PlanningModel, s: np.ndarray, goal: Box, max_dept
         if ref.size == 0:
             frontier = ref
             break
-        has_start = (oqbs <= s_signed).all(axis=1)
+        has_start = _le_all(oqbs, s_signed)
         p_lo = nodes.bounds[parent, :dim]
         p_hi = -nodes.bounds[parent, dim:]
         lo = oqbs[:, :dim]

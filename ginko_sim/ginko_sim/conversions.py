@@ -1,8 +1,9 @@
 """The one place where ginko_sim turns messages into core types and back.
 
-The node's hot path reuses pre-built messages: ``fill_*`` functions overwrite the few fields that
-change per step, so a lock-step command costs no message construction at all. (rclpy serialises a
-message inside ``publish()``, so mutating it afterwards is safe.)
+The stream messages of the hot path are made as CDR bytes by ``ginko_sim.cdr``; the messages
+here (service answers, markers) reuse pre-built messages where they repeat: ``fill_*`` functions
+overwrite the few fields that change. (rclpy serialises a message inside ``publish()``, so
+mutating it afterwards is safe.)
 """
 from __future__ import annotations
 
@@ -11,7 +12,7 @@ from typing import Sequence
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point
-from ginko_msgs.msg import Box, Configuration, ExecutedAction, WorldObstacle
+from ginko_msgs.msg import Box, Configuration, WorldObstacle
 from ginko_msgs.srv import GetWorld, Reset
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
@@ -58,28 +59,6 @@ def configuration_msg(names: Sequence[str], frame_id: str, *, step: int,
     """A new, independent Configuration (for service responses)."""
     return fill_configuration(make_configuration(names, frame_id), step=step, values=values,
                               episode=episode, nanoseconds=nanoseconds)
-
-
-def make_executed_action(frame_id: str) -> ExecutedAction:
-    """An ExecutedAction with the frame set, to be filled per command."""
-    msg = ExecutedAction()
-    msg.header.frame_id = frame_id
-    return msg
-
-
-def fill_executed_action(msg: ExecutedAction, *, step: int, episode: int, action: str,
-                         command_id: int, source: str, success: bool, message: str,
-                         nanoseconds: int) -> ExecutedAction:
-    """Overwrite every field of an ExecutedAction made by :func:`make_executed_action`."""
-    set_stamp(msg.header.stamp, nanoseconds)
-    msg.step = step
-    msg.episode = episode
-    msg.action = action
-    msg.command_id = command_id
-    msg.source = source
-    msg.success = success
-    msg.message = message
-    return msg
 
 
 # -- services -------------------------------------------------------------------------------------

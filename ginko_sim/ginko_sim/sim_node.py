@@ -42,7 +42,7 @@ try:
 except ImportError:  # older rclpy
     EventsExecutor = None
 
-from ginko_sim import conversions
+from ginko_sim import cdr, conversions
 from ginko_sim.errors import (GinkoSimError, InvalidConfigurationError, InvalidParameterError,
                               UnknownActionError)
 from ginko_sim.physics import Simulator
@@ -153,8 +153,11 @@ class SimNode(Node):
         # (same nonzero id and stamp, after a lost answer) is answered again, not executed again.
         self._answered: dict[str, tuple[tuple[int, int, int], tuple]] = {}
         self._clock = self.get_clock()
-        self._config_msg = conversions.make_configuration(self._names, self._frame_id)
-        self._executed_msg = conversions.make_executed_action(self._frame_id)
+        # The two stream messages go out as CDR bytes made here (ginko_sim.cdr): rclpy's
+        # conversion of a Python message costs as much again as the publish itself.
+        self._config_cdr = cdr.ConfigurationEncoder(self._names, self._frame_id)
+        self._executed_cdr = cdr.ExecutedActionEncoder(self._frame_id)
+        self._last_executed: tuple = (0, 0, '', False, '')  # step, episode, action, ok, message
 
         self._config_pub = self.create_publisher(Configuration, CONFIGURATION_TOPIC, STREAM_QOS)
         self._executed_pub = self.create_publisher(ExecutedAction, EXECUTED_ACTION_TOPIC,
@@ -171,8 +174,10 @@ class SimNode(Node):
             if not self._marker_every_step:
                 self.create_timer(1.0 / params['marker_rate_hz'], self._on_marker_timer)
 
-        self.create_subscription(ActionCommand, ACTION_COMMAND_TOPIC, self._on_command,
-                                 STREAM_QOS)
+        # Raw, decoded by ginko_sim.cdr: half the cost of rclpy's conversion on every step.
+        self.create_subscription(ActionCommand, ACTION_COMMAND_TOPIC, self._on_raw_command,
+                                 STREAM_QOS, raw=True)
+        self._undecodable = 0
         self.create_service(Reset, RESET_SERVICE, self._on_reset)
         self.create_service(GetWorld, GET_WORLD_SERVICE, self._on_get_world)
         self.create_service(ExecuteAction, EXECUTE_SERVICE, self._on_execute)
@@ -218,7 +223,17 @@ class SimNode(Node):
 
     # -- hot path ------------------------------------------------------------------------------
 
-    def _on_command(self, msg: ActionCommand) -> None:
+    def _on_raw_command(self, data: bytes) -> None:
+        try:
+            msg = cdr.decode_command(data)
+        except cdr.CdrError as err:
+            self._undecodable += 1
+            self.get_logger().warning(f'ignored {self._undecodable} undecodable commands; the '
+                                      f'last: {err}', throttle_duration_sec=1.0)
+            return
+        self._on_command(msg)
+
+    def _on_command(self, msg: cdr.CommandFields) -> None:
         """An ActionCommand: one step now (lock-step) or the new held action (real-time)."""
         action = msg.action
         index = self._action_index.get(action)
@@ -240,23 +255,26 @@ class SimNode(Node):
         if msg.id:
             self._remember_answer(msg)
 
-    def _answer_again(self, msg: ActionCommand) -> bool:
+    def _answer_again(self, msg: cdr.CommandFields) -> bool:
         """Re-publish the answer of a resent command (lost answers are resent, never re-run)."""
         last = self._answered.get(msg.source)
-        if last is None or last[0] != (msg.id, msg.header.stamp.sec, msg.header.stamp.nanosec):
+        if last is None or last[0] != (msg.id, msg.sec, msg.nanosec):
             return False
         step, episode, action, success, message = last[1]
-        self._executed_pub.publish(conversions.fill_executed_action(
-            self._executed_msg, step=step, episode=episode, action=action, command_id=msg.id,
-            source=msg.source, success=success, message=message,
-            nanoseconds=self._clock.now().nanoseconds))
+        self._publish_executed(step=step, episode=episode, action=action, command_id=msg.id,
+                               source=msg.source, success=success, message=message,
+                               nanoseconds=self._clock.now().nanoseconds)
         return True
 
-    def _remember_answer(self, msg: ActionCommand) -> None:
-        answer = self._executed_msg
-        self._answered[msg.source] = (
-            (msg.id, msg.header.stamp.sec, msg.header.stamp.nanosec),
-            (answer.step, answer.episode, answer.action, answer.success, answer.message))
+    def _remember_answer(self, msg: cdr.CommandFields) -> None:
+        self._answered[msg.source] = ((msg.id, msg.sec, msg.nanosec), self._last_executed)
+
+    def _publish_executed(self, *, step: int, episode: int, action: str, command_id: int,
+                          source: str, success: bool, message: str, nanoseconds: int) -> None:
+        self._last_executed = (step, episode, action, success, message)
+        self._executed_pub.publish(self._executed_cdr.encode(
+            step=step, episode=episode, action=action, command_id=command_id, source=source,
+            success=success, message=message, nanoseconds=nanoseconds))
 
     def _execute(self, index: int, action: str, command_id: int, source: str) -> None:
         """One action step: physics, then its Configuration, then its ExecutedAction."""
@@ -264,16 +282,15 @@ class SimNode(Node):
         self._step += 1
         now = self._clock.now().nanoseconds
         self._publish_configuration(now, values)
-        self._executed_pub.publish(conversions.fill_executed_action(
-            self._executed_msg, step=self._step, episode=self._episode, action=action,
-            command_id=command_id, source=source, success=True, message='', nanoseconds=now))
+        self._publish_executed(step=self._step, episode=self._episode, action=action,
+                               command_id=command_id, source=source, success=True, message='',
+                               nanoseconds=now)
 
     def _publish_configuration(self, now: int, values: Sequence[float] | None = None) -> None:
         if values is None:
             values = self._sim.readings()
-        self._config_pub.publish(conversions.fill_configuration(
-            self._config_msg, step=self._step, values=values, episode=self._episode,
-            nanoseconds=now))
+        self._config_pub.publish(self._config_cdr.encode(
+            step=self._step, values=values, episode=self._episode, nanoseconds=now))
         if self._markers:
             if self._marker_every_step:
                 self._publish_robot_marker(now)
@@ -308,10 +325,9 @@ class SimNode(Node):
         """Answer a bad command with success=false; nothing moves and no configuration follows."""
         self.get_logger().warning(f'rejected command {command_id} from {source!r}: {message}',
                                   throttle_duration_sec=1.0)
-        self._executed_pub.publish(conversions.fill_executed_action(
-            self._executed_msg, step=self._step, episode=self._episode, action=action,
-            command_id=command_id, source=source, success=False, message=message,
-            nanoseconds=self._clock.now().nanoseconds))
+        self._publish_executed(step=self._step, episode=self._episode, action=action,
+                               command_id=command_id, source=source, success=False,
+                               message=message, nanoseconds=self._clock.now().nanoseconds)
 
     # -- services ------------------------------------------------------------------------------
 

@@ -161,11 +161,17 @@ def test_bad_commands_are_rejected_and_the_node_keeps_running(
         assert 'move_left' in answer.message
     with pytest.raises(GinkoSimError, match='rejected'):
         client.step('jump')
+    # Bytes that are no ActionCommand (a raw publisher, another tool's bug) are logged and
+    # dropped: the simulator takes commands raw and decodes them itself.
+    for garbage in (b'\x00\x01\x00\x00', b'\x00\x01\x00\x00' + b'\xff' * 40,
+                    b'\x07' * 64):
+        client._command_pub.publish(garbage)
     spin_for(client, 0.2)
     assert not client.configurations  # rejected commands publish no configuration
     assert list(client.step('move_up').values) == [1.0, 1.2]
     assert node.poll() is None
     assert 'rejected command' in node.log()
+    assert 'undecodable commands' in node.log()
 
 
 def test_a_resent_command_is_answered_again_not_executed_again(

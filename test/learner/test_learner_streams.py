@@ -1,0 +1,63 @@
+"""learner_node takes its two streams raw and decodes them: garbage is logged and dropped."""
+from __future__ import annotations
+
+import subprocess
+import time
+
+import rclpy
+from ginko_msgs.msg import Configuration, ExecutedAction, LearnerStatus
+from rclpy.executors import SingleThreadedExecutor
+
+from ginko_learner.learner_node import STREAM_QOS
+
+
+def test_undecodable_stream_messages_are_logged_and_the_rest_is_learned(ros_env, python,
+                                                                         tmp_path):
+    log = tmp_path / 'learner.log'
+    with log.open('w') as out:
+        learner = subprocess.Popen([python, '-m', 'ginko_learner.learner_node', '--ros-args',
+                                    '-p', 'publish_period:=0.05'],
+                                   env=ros_env, stdout=out, stderr=subprocess.STDOUT)
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
+    node = rclpy.create_node('learner_stream_test', context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    statuses: list[LearnerStatus] = []
+    node.create_subscription(LearnerStatus, '/ginko/learner/status', statuses.append, 10)
+    configs = node.create_publisher(Configuration, '/ginko/configuration', STREAM_QOS)
+    executed = node.create_publisher(ExecutedAction, '/ginko/executed_action', STREAM_QOS)
+
+    def spin_until(predicate, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not predicate() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        return predicate()
+
+    try:
+        assert spin_until(lambda: configs.get_subscription_count() > 0
+                          and executed.get_subscription_count() > 0 and statuses, 20.0)
+        for garbage in (b'\x00\x01\x00\x00', b'\x00\x01\x00\x00' + b'\xff' * 40, b'\x07' * 64):
+            configs.publish(garbage)
+            executed.publish(garbage)
+        x = 1.0
+        for step in range(1, 6):  # five steps of move_right after the configuration of step 0
+            if step == 1:
+                configs.publish(Configuration(step=0, names=['x', 'y'], values=[x, 1.0]))
+            x += 0.2
+            configs.publish(Configuration(step=step, names=['x', 'y'], values=[x, 1.0]))
+            executed.publish(ExecutedAction(step=step, action='move_right', success=True,
+                                            source='test', command_id=step))
+        assert spin_until(lambda: statuses and statuses[-1].experiences == 5, 20.0), \
+            statuses[-1] if statuses else 'no status'
+        assert learner.poll() is None
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+        learner.terminate()
+        learner.wait(timeout=10)
+    text = log.read_text()
+    assert 'undecodable messages on /ginko/configuration' in text
+    assert 'undecodable messages on /ginko/executed_action' in text
+    assert 'Traceback' not in text

@@ -1,0 +1,126 @@
+"""The simulator's hand-made CDR bytes are rclpy's serialisation of the same messages.
+
+rclpy leaves alignment padding uninitialised (it differs from call to call), so the bytes are
+compared by length and by what rclpy reads back from them, field by field.
+"""
+from __future__ import annotations
+
+import array
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from rclpy.serialization import deserialize_message, serialize_message
+
+from ginko_msgs.msg import ActionCommand, Configuration, ExecutedAction
+from ginko_sim.cdr import (CdrError, CommandEncoder, CommandFields, ConfigurationEncoder,
+                            ExecutedActionEncoder, ExecutedFields, decode_command,
+                            decode_executed)
+
+TEXT = st.text(st.characters(exclude_characters='\x00', exclude_categories=('Cs',)),
+               max_size=12)  # ROS strings are UTF-8 without NUL
+NANOSECONDS = st.integers(min_value=0, max_value=(2**31 - 1) * 1_000_000_000)
+FLOATS = st.floats(allow_nan=False, width=64)
+
+
+@settings(max_examples=300, deadline=None)
+@given(names=st.lists(TEXT, max_size=5), frame=TEXT, data=st.data(),
+       step=st.integers(0, 2**64 - 1), episode=st.integers(0, 2**32 - 1), ns=NANOSECONDS)
+def test_configuration_bytes_are_rclpys(names, frame, data, step, episode, ns):
+    values = data.draw(st.lists(FLOATS, min_size=len(names), max_size=len(names)))
+    msg = Configuration(names=names, values=array.array('d', values), step=step,
+                        episode=episode)
+    msg.header.frame_id = frame
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+    raw = ConfigurationEncoder(names, frame).encode(step=step, values=values, episode=episode,
+                                                   nanoseconds=ns)
+    assert_same(raw, msg)
+
+
+def assert_same(raw: bytes, msg) -> None:
+    assert len(raw) == len(serialize_message(msg))
+    assert deserialize_message(raw, type(msg)) == msg
+
+
+@settings(max_examples=300, deadline=None)
+@given(frame=TEXT, action=TEXT, source=TEXT, message=TEXT, success=st.booleans(),
+       step=st.integers(0, 2**64 - 1), episode=st.integers(0, 2**32 - 1),
+       command_id=st.integers(0, 2**64 - 1), ns=NANOSECONDS)
+def test_executed_action_bytes_are_rclpys(frame, action, source, message, success, step,
+                                          episode, command_id, ns):
+    msg = ExecutedAction(step=step, episode=episode, action=action, command_id=command_id,
+                         source=source, success=success, message=message)
+    msg.header.frame_id = frame
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+    encoder = ExecutedActionEncoder(frame)
+    for _ in range(2):  # built, then from its template
+        raw = encoder.encode(step=step, episode=episode, action=action, command_id=command_id,
+                             source=source, success=success, message=message, nanoseconds=ns)
+        assert_same(raw, msg)
+
+
+def test_configuration_with_the_wrong_number_of_values_is_refused():
+    with pytest.raises(ValueError, match='3 values for 2 sensors'):
+        ConfigurationEncoder(['x', 'y'], 'world').encode(step=1, values=[1.0, 2.0, 3.0],
+                                                         episode=0, nanoseconds=0)
+
+
+def test_executed_action_templates_stay_bounded():
+    encoder = ExecutedActionEncoder('world')
+    for k in range(1000):
+        encoder.encode(step=k, episode=0, action='a', command_id=k, source='s', success=False,
+                       message=f'rejected {k}', nanoseconds=k)
+    assert len(encoder._templates) <= 256
+
+
+@settings(max_examples=300, deadline=None)
+@given(action=TEXT, source=TEXT, command_id=st.integers(0, 2**64 - 1),
+       sec=st.integers(-2**31, 2**31 - 1), nanosec=st.integers(0, 999_999_999))
+def test_commands_are_rclpys_and_decode_back(action, source, command_id, sec, nanosec):
+    msg = ActionCommand(action=action, id=command_id, source=source)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    raw = CommandEncoder(source).encode(action=action, command_id=command_id, sec=sec,
+                                        nanosec=nanosec)
+    assert_same(raw, msg)
+    assert decode_command(serialize_message(msg)) == CommandFields(
+        sec, nanosec, '', action, command_id, source)
+
+
+@settings(max_examples=300, deadline=None)
+@given(frame=TEXT, action=TEXT, source=TEXT, message=TEXT, success=st.booleans(),
+       step=st.integers(0, 2**64 - 1), episode=st.integers(0, 2**32 - 1),
+       command_id=st.integers(0, 2**64 - 1), ns=NANOSECONDS)
+def test_executed_actions_decode_back(frame, action, source, message, success, step, episode,
+                                      command_id, ns):
+    msg = ExecutedAction(step=step, episode=episode, action=action, command_id=command_id,
+                         source=source, success=success, message=message)
+    msg.header.frame_id = frame
+    sec, nanosec = divmod(ns, 1_000_000_000)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    assert decode_executed(serialize_message(msg)) == ExecutedFields(
+        sec, nanosec, frame, step, episode, action, command_id, source, success, message)
+
+
+@settings(max_examples=500, deadline=None)
+@given(data=st.binary(max_size=120), cut=st.integers(0, 80))
+def test_bytes_that_are_no_such_message_raise_cdr_error_only(data, cut):
+    msg = ExecutedAction(action='move_up', source='explorer', message='')
+    whole = serialize_message(msg)
+    for raw in (data, whole[:cut] if cut < len(whole) else data, b'\x00\x01\x00\x00' + data):
+        for decode in (decode_command, decode_executed):
+            try:
+                decode(raw)
+            except CdrError:
+                pass
+
+
+def test_truncated_and_non_utf8_messages_say_why():
+    whole = serialize_message(ActionCommand(action='move_up', id=3, source='explorer'))
+    with pytest.raises(CdrError, match='ends at byte|runs past'):
+        decode_command(whole[:-3])
+    with pytest.raises(CdrError, match='encapsulation'):
+        decode_command(b'')
+    bad = bytearray(whole)
+    bad[bad.index(b'move_up')] = 0xff
+    with pytest.raises(CdrError, match='UTF-8'):
+        decode_command(bytes(bad))
