@@ -64,3 +64,30 @@ def check_modules(modules: Iterable[tuple[str, str]]) -> None:
             raise BenchError(f'{what} is not importable: run in the project environment, '
                              'e.g. `eval "$(scripts/ginko env)"` first (and `scripts/ginko '
                              'setup` once)')
+
+
+def check_domain(parser, domain: int) -> None:
+    """``parser.error`` (one usage line, exit 2) for a ROS_DOMAIN_ID Fast DDS cannot open."""
+    if not 0 <= domain <= 232:
+        parser.error(f'--domain must be 0..232 (Fast DDS limit), got {domain}')
+
+
+def stop_on_signals() -> None:
+    """SIGTERM and SIGINT raise KeyboardInterrupt, so the bench's ``finally`` ends its children
+    (SIGINT even when the bench was started with it ignored, as from a background shell)."""
+    def on_sigterm(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, on_sigterm)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
+def acquire_domain(domain: int):
+    """The project's lock on ``domain`` (``ginko_commander.session``), or BenchError saying who
+    holds it; close the returned lock to release it."""
+    from ginko_commander.session import SessionError
+    from ginko_commander.session import acquire_domain as acquire
+    try:
+        return acquire(domain)[1]
+    except SessionError as err:
+        raise BenchError(str(err)) from None

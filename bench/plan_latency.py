@@ -43,7 +43,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchkit import BARE_SERVER, BenchError, check_modules, die_with_parent
+from benchkit import (BARE_SERVER, BenchError, acquire_domain, check_domain, check_modules,
+                      die_with_parent, stop_on_signals)
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 PROG = 'plan_latency'
@@ -374,25 +375,15 @@ def main() -> int:
     args = parser.parse_args()
     if args.requests < 1 or args.block < 1 or args.min_regions < 1:
         parser.error('--requests, --block and --min-regions must be >= 1')
-    if not 0 <= args.domain <= 232:
-        parser.error(f'--domain must be 0..232 (Fast DDS limit), got {args.domain}')
-
-    def on_sigterm(signum, frame):
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, on_sigterm)
-    signal.signal(signal.SIGINT, signal.default_int_handler)  # even when started with it ignored
+    check_domain(parser, args.domain)
+    stop_on_signals()
     logs = Path(tempfile.mkdtemp(prefix='ginko-plan-latency-'))
     processes = Processes(logs)
     lock = None
     failure = None
     try:
         check_setup()
-        from ginko_commander.session import SessionError, acquire_domain
-        try:
-            _, lock = acquire_domain(args.domain)
-        except SessionError as err:
-            raise BenchError(str(err)) from None
+        lock = acquire_domain(args.domain)
         r = run(args, processes)
     except BenchError as err:
         failure = (f'{PROG}: error: {err}', 2)

@@ -37,7 +37,8 @@ import threading
 import time
 from pathlib import Path
 
-from benchkit import BARE_SERVER, BenchError, check_modules, die_with_parent
+from benchkit import (BARE_SERVER, BenchError, acquire_domain, check_domain, check_modules,
+                      die_with_parent, stop_on_signals)
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 PROG = 'startup'
@@ -254,12 +255,7 @@ def check_setup(domain: int) -> None:
                    ('ginko_commander.session', 'ginko_commander')))
     if not GINKO.is_file():
         raise BenchError(f'{GINKO} is missing')
-    from ginko_commander.session import SessionError, acquire_domain
-    try:
-        _, lock = acquire_domain(domain)
-    except SessionError as err:
-        raise BenchError(str(err)) from None
-    lock.close()
+    acquire_domain(domain).close()
 
 
 def main() -> int:
@@ -271,14 +267,8 @@ def main() -> int:
     args = parser.parse_args()
     if args.repeats < 1:
         parser.error('--repeats must be >= 1')
-    if not 0 <= args.domain <= 232:
-        parser.error(f'--domain must be 0..232 (Fast DDS limit), got {args.domain}')
-
-    def on_sigterm(signum, frame):
-        raise KeyboardInterrupt
-
-    signal.signal(signal.SIGTERM, on_sigterm)
-    signal.signal(signal.SIGINT, signal.default_int_handler)  # even when started with it ignored
+    check_domain(parser, args.domain)
+    stop_on_signals()
     env = {**os.environ, 'ROS_DOMAIN_ID': str(args.domain), 'PYTHONUNBUFFERED': '1'}
     tmp = Path(tempfile.mkdtemp(prefix='ginko-startup-'))
     ups: list[dict] = []
@@ -287,9 +277,8 @@ def main() -> int:
     failure = None
     try:
         check_setup(args.domain)
-        from ginko_commander.session import acquire_domain
         for k in range(args.repeats):
-            _, lock = acquire_domain(args.domain)  # ours while the bare node uses the domain
+            lock = acquire_domain(args.domain)  # ours while the bare node uses the domain
             try:
                 bares.append(bare_once(args.domain, args.timeout, env))
                 bares4.append(bare_once(args.domain, args.timeout, env, count=4))

@@ -176,20 +176,19 @@ class LearnerNode(Node):
                      (self._streams[1], self._on_raw_executed)))
 
     def _on_raw_configuration(self, data: bytes) -> None:
-        try:
-            msg = decode_configuration(data)
-        except CdrError as err:
-            self._not_decoded('/ginko/configuration', err)
-            return
-        self._on_configuration(msg)
+        self._decoded(data, decode_configuration, '/ginko/configuration', self._on_configuration)
 
     def _on_raw_executed(self, data: bytes) -> None:
+        self._decoded(data, decode_executed_action, '/ginko/executed_action', self._on_executed)
+
+    def _decoded(self, data: bytes, decode, topic: str, handle) -> None:
+        """``handle(decode(data))``; bytes that are no such message are counted and logged."""
         try:
-            msg = decode_executed_action(data)
+            msg = decode(data)
         except CdrError as err:
-            self._not_decoded('/ginko/executed_action', err)
+            self._not_decoded(topic, err)
             return
-        self._on_executed(msg)
+        handle(msg)
 
     def _not_decoded(self, topic: str, err: CdrError) -> None:
         count = self._undecodable[topic] = self._undecodable.get(topic, 0) + 1
