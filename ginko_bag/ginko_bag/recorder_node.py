@@ -20,7 +20,9 @@ Parameters:
     chunk_size (int): Chunk size in bytes (default 786432, rosbag2's).
     max_chunk_age (float): Seconds after which a partly filled chunk is written anyway, bounding
         what a SIGKILL can lose (0 disables; default 2.0).
-    depth (int): Subscription history depth (default 1000).
+    depth (int): Subscription history depth (default 10000, the learner's: the simulator's
+        execute service publishes its steps in bursts, and a shallower reader loses what it
+        has not taken when the machine is loaded).
     poll_period (float): Seconds between graph polls (default 0.5).
     batch_period (float): Pause of the spin loop between wake-ups (default 0.005).
     status_period (float): Seconds between status publications (default 1.0).
@@ -149,7 +151,7 @@ class RecorderNode(Node):
         self.declare_parameter('max_chunk_age', 2.0, _descriptor(
             'Seconds after which a partly filled chunk is written anyway (0: never).',
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=3600.0)]))
-        self.declare_parameter('depth', 1000, _descriptor(
+        self.declare_parameter('depth', 10_000, _descriptor(
             'History depth of the recording subscriptions.',
             integer_range=[IntegerRange(from_value=1, to_value=100000, step=1)]))
         self.declare_parameter('poll_period', 0.5, _descriptor(
