@@ -132,6 +132,12 @@ def test_each_node_killed_in_turn_is_restarted_and_no_acknowledged_experience_is
             elif name == 'ginko_sim':
                 _wait(lambda: c.get_world().success, 30, 'the restarted simulator')
                 time.sleep(2.0)  # every service of it matched (execute is not idempotent)
+                # The session reset the new simulator as soon as it answered, maybe before the
+                # recorder's reader matched its new writer: that configuration, the first
+                # 'before' of the new episode, can then be in the learner's journal and not in
+                # the bag (a clean-clone run: 506 of 507). Start the steps from a reset made
+                # now that every reader has matched.
+                assert c.reset().success
             elif name == 'ginko_learner':
                 _wait(lambda: c.get_model().success, 60, 'the restarted learner')
             elif name == 'ginko_planner':
