@@ -4,13 +4,17 @@ rclpy lock-step ping-pong between two processes (the limit a lock-step graph wor
 
 The limit is the ping-pong with rclpy's EventsExecutor at both ends, the executor the lock-step
 pair of the graph (explorer and simulator) uses; the same ping-pong with the default
-SingleThreadedExecutor is printed beside it. Both figures, and the graph's, time the loop only
+SingleThreadedExecutor is printed beside it, and the EventsExecutor ping-pong again with three
+passive followers (reliable raw readers of both topics in their own processes, taking their
+queues in batches every 10 ms, as the learner, monitor and recorder follow the graph's streams):
+every reader of a topic costs its writer a delivery on the critical path of each step. Both figures, and the graph's, time the loop only
 (from the first message to the last answer): start-up and discovery are left out of all three,
 and the explorer process's whole time is printed apart.
 
 Run: scripts/ginko env-wrapped python, e.g. `eval "$(scripts/ginko env)"; python bench/graph_rate.py`
 Last line: one JSON object with graph_steps_per_s, inproc_steps_per_s, pingpong_steps_per_s,
-pingpong_single_steps_per_s, ratio_to_limit (graph over the EventsExecutor ping-pong).
+pingpong_single_steps_per_s, pingpong_followed_steps_per_s, ratio_to_limit (graph over the
+EventsExecutor ping-pong) and ratio_to_followed (graph over the followed ping-pong).
 """
 from __future__ import annotations
 
@@ -33,6 +37,7 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import UInt64
 role, steps, kind = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+followers = int(sys.argv[4]) if len(sys.argv) > 4 else 0
 rclpy.init()
 node = Node('pp_' + role)
 if kind == 'events':
@@ -43,7 +48,27 @@ else:
     executor = SingleThreadedExecutor()
 executor.add_node(node)
 qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
-if role == 'pong':
+if role == 'follow':
+    from rclpy.executors import SingleThreadedExecutor
+    from ginko_learner.streams import take_queued
+    follow_qos = QoSProfile(depth=10000, reliability=ReliabilityPolicy.RELIABLE)
+    subs = []
+    def taken(data):
+        pass
+    def batch(data):
+        take_queued([(s, taken) for s in subs])
+    subs += [node.create_subscription(UInt64, t, batch, follow_qos, raw=True)
+             for t in ('/pp/ping', '/pp/pong')]
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    print('ready', flush=True)
+    try:
+        while rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+            time.sleep(0.01)
+    except Exception:  # shut down by SIGTERM (ExternalShutdownException): the end
+        pass
+elif role == 'pong':
     pub = node.create_publisher(UInt64, '/pp/pong', qos)
     node.create_subscription(UInt64, '/pp/ping', lambda m: pub.publish(m), qos)
     print('ready', flush=True)
@@ -56,7 +81,8 @@ else:
     got = [0]
     pub = node.create_publisher(UInt64, '/pp/ping', qos)
     node.create_subscription(UInt64, '/pp/pong', lambda m: got.__setitem__(0, m.data), qos)
-    while pub.get_subscription_count() == 0 or node.count_publishers('/pp/pong') == 0:
+    while (pub.get_subscription_count() < 1 + followers or node.count_publishers('/pp/pong') == 0
+           or node.count_subscribers('/pp/pong') < 1 + followers):
         executor.spin_once(timeout_sec=0.05)
     time.sleep(0.5)
     msg = UInt64()
@@ -70,20 +96,26 @@ else:
 '''
 
 
-def pingpong(steps: int, domain: int, kind: str) -> float:
+def pingpong(steps: int, domain: int, kind: str, followers: int = 0) -> float:
     """Steps/s of a bare lock-step ping-pong; ``kind``: the executor of both ends, 'events'
-    (rclpy's EventsExecutor, as the explorer and the simulator use) or 'single'."""
+    (rclpy's EventsExecutor, as the explorer and the simulator use) or 'single';
+    ``followers``: passive reader processes of both topics."""
     env = {**os.environ, 'ROS_DOMAIN_ID': str(domain)}
-    pong = subprocess.Popen([sys.executable, '-c', PINGPONG, 'pong', '0', kind], env=env,
-                            stdout=subprocess.PIPE, text=True)
+    others = []
     try:
-        assert pong.stdout.readline().strip() == 'ready'
-        out = subprocess.run([sys.executable, '-c', PINGPONG, 'ping', str(steps), kind], env=env,
-                             capture_output=True, text=True, timeout=600, check=True)
+        for role in ['pong'] + ['follow'] * followers:
+            others.append(subprocess.Popen([sys.executable, '-c', PINGPONG, role, '0', kind],
+                                           env=env, stdout=subprocess.PIPE, text=True))
+            assert others[-1].stdout.readline().strip() == 'ready'
+        out = subprocess.run([sys.executable, '-c', PINGPONG, 'ping', str(steps), kind,
+                              str(followers)], env=env, capture_output=True, text=True,
+                             timeout=600, check=True)
         return float(out.stdout.strip().splitlines()[-1])
     finally:
-        pong.terminate()
-        pong.wait(timeout=10)
+        for process in others:
+            process.terminate()
+        for process in others:
+            process.wait(timeout=10)
 
 
 def inproc(steps: int, seed: int) -> float:
@@ -155,17 +187,19 @@ def main() -> None:
     args = parser.parse_args()
     pp = pingpong(args.steps, args.domain - 1, 'events')
     pp_single = pingpong(args.steps, args.domain - 1, 'single')
+    pp_followed = pingpong(args.steps, args.domain - 1, 'events', followers=3)
     ip = inproc(args.steps, args.seed)
     g = graph(args.steps, args.seed, args.domain, not args.no_record)
     rows = [('bare rclpy ping-pong, 2 processes, EventsExecutor (limit)', pp),
             ('bare rclpy ping-pong, SingleThreadedExecutor', pp_single),
-            ('GINKO graph: explorer -> sim -> learner' + ('' if args.no_record else ' + recorder'),
-             g['steps_per_s']),
+            ('EventsExecutor ping-pong + 3 passive followers (as the graph)', pp_followed),
+            ('GINKO graph: explorer <-> sim; learner, monitor'
+             + ('' if args.no_record else ', recorder'), g['steps_per_s']),
             ('pure modules in one process', ip)]
     print(f'{args.steps} lock-step steps, seed {args.seed}')
-    print(f'{"what":<60} {"steps/s":>10} {"vs limit":>9}')
+    print(f'{"what":<64} {"steps/s":>10} {"vs limit":>9}')
     for name, rate in rows:
-        print(f'{name:<60} {rate:>10.0f} {rate / pp:>8.2f}x')
+        print(f'{name:<64} {rate:>10.0f} {rate / pp:>8.2f}x')
     print(f'explorer process {g["process_s"]:.1f} s in all, of which the timed wander '
           f'{g["wander_s"]:.1f} s (the rest: its start-up and discovery)')
     print(f'learner acknowledged {g["learned"]} of {args.steps} experiences '
@@ -174,6 +208,8 @@ def main() -> None:
                       'inproc_steps_per_s': round(ip, 1),
                       'pingpong_steps_per_s': round(pp, 1),
                       'pingpong_single_steps_per_s': round(pp_single, 1),
+                      'pingpong_followed_steps_per_s': round(pp_followed, 1),
+                      'ratio_to_followed': round(g['steps_per_s'] / pp_followed, 3),
                       'ratio_to_limit': round(g['steps_per_s'] / pp, 3),
                       'learned': g['learned'], 'steps': args.steps}))
 

@@ -24,7 +24,7 @@ Parameters:
         execute service publishes its steps in bursts, and a shallower reader loses what it
         has not taken when the machine is loaded).
     poll_period (float): Seconds between graph polls (default 0.5).
-    batch_period (float): Pause of the spin loop between wake-ups (default 0.005).
+    batch_period (float): Pause of the spin loop between wake-ups (default 0.01).
     status_period (float): Seconds between status publications (default 1.0).
 
 Log time is the receive time: the middleware's reception timestamp (system clock, what the node
@@ -157,7 +157,7 @@ class RecorderNode(Node):
         self.declare_parameter('poll_period', 0.5, _descriptor(
             'Seconds between graph polls for new topics.',
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0)]))
-        self.declare_parameter('batch_period', 0.005, _descriptor(
+        self.declare_parameter('batch_period', 0.010, _descriptor(
             'Seconds the spin loop pauses between wake-ups so messages arrive in batches and '
             'are taken together (0: wake per message, ~3x the CPU at 1 kHz).',
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=0.1)]))

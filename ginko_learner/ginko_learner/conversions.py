@@ -70,33 +70,108 @@ def behaviour_colour(behaviour: Sequence[int], alpha: float = 0.35) -> ColorRGBA
     return ColorRGBA(r=r, g=g, b=bl, a=alpha)
 
 
+def marker_bounds(known_lower: Sequence[float], known_upper: Sequence[float]
+                  ) -> tuple[list[float], list[float]]:
+    """Where region markers are drawn: one metre beyond the sensor extremes seen (x, y)."""
+    lo = [v - 1.0 for v in known_lower[:2]] if len(known_lower) >= 2 else [-1.0, -1.0]
+    hi = [v + 1.0 for v in known_upper[:2]] if len(known_upper) >= 2 else [1.0, 1.0]
+    return lo, hi
+
+
+def region_marker(region: CharacteristicRegion, lo: Sequence[float], hi: Sequence[float],
+                  frame_id: str, stamp) -> Marker | None:
+    """A region as a flat cube (x, y of its first two sensors) clipped to [lo, hi], in the
+    namespace of its action; None for a region of fewer than two sensors."""
+    if region.box.dim < 2:
+        return None
+    xy = Box(region.box.lower[:2], region.box.upper[:2])
+    clipped = xy.clip(lo, hi)
+    m = Marker()
+    m.header.frame_id = frame_id
+    m.header.stamp = stamp
+    m.ns = region.action
+    m.id = int(region.id)
+    m.type = Marker.CUBE
+    m.action = Marker.ADD
+    m.pose.position = Point(x=0.5 * (clipped.lower[0] + clipped.upper[0]),
+                            y=0.5 * (clipped.lower[1] + clipped.upper[1]), z=0.0)
+    m.pose.orientation.w = 1.0
+    m.scale.x = max(clipped.upper[0] - clipped.lower[0], 1e-3)
+    m.scale.y = max(clipped.upper[1] - clipped.lower[1], 1e-3)
+    m.scale.z = 0.01
+    m.color = behaviour_colour(region.behaviour)
+    m.lifetime = Duration()
+    m.frame_locked = False
+    return m
+
+
 def region_markers(regions: Iterable[CharacteristicRegion], *, known_lower: Sequence[float],
                    known_upper: Sequence[float], frame_id: str, stamp) -> MarkerArray:
     """One flat cube per region of each action (x, y of the first two sensors), one namespace
     per action; infinite sides are drawn to one metre beyond the sensor extremes seen."""
+    lo, hi = marker_bounds(known_lower, known_upper)
     markers = [Marker(action=Marker.DELETEALL)]
-    lo = [v - 1.0 for v in known_lower[:2]] if len(known_lower) >= 2 else [-1.0, -1.0]
-    hi = [v + 1.0 for v in known_upper[:2]] if len(known_upper) >= 2 else [1.0, 1.0]
     for region in regions:
-        if region.box.dim < 2:
-            continue
-        xy = Box(region.box.lower[:2], region.box.upper[:2])
-        clipped = xy.clip(lo, hi)
-        m = Marker()
-        m.header.frame_id = frame_id
-        m.header.stamp = stamp
-        m.ns = region.action
-        m.id = int(region.id)
-        m.type = Marker.CUBE
-        m.action = Marker.ADD
-        m.pose.position = Point(x=0.5 * (clipped.lower[0] + clipped.upper[0]),
-                                y=0.5 * (clipped.lower[1] + clipped.upper[1]), z=0.0)
-        m.pose.orientation.w = 1.0
-        m.scale.x = max(clipped.upper[0] - clipped.lower[0], 1e-3)
-        m.scale.y = max(clipped.upper[1] - clipped.lower[1], 1e-3)
-        m.scale.z = 0.01
-        m.color = behaviour_colour(region.behaviour)
-        m.lifetime = Duration()
-        m.frame_locked = False
-        markers.append(m)
+        m = region_marker(region, lo, hi, frame_id, stamp)
+        if m is not None:
+            markers.append(m)
     return MarkerArray(markers=markers)
+
+
+class ModelMessages:
+    """Region and marker messages kept from one model publish to the next.
+
+    Between two model versions most regions are unchanged (a repartition replaces a few, new
+    data change the statistics of the few regions they land in), while building one message in
+    rclpy costs ~40 us (a Marker ~80 us): rebuilt every time, the learner's model and markers
+    took ~18 ms of each publish on a 150-region model. A message is reused only for an equal
+    region (markers: equal action, id, box and behaviour, and the same drawing bounds and
+    frame); what the messages say is exactly what ``region_to_msg`` and ``region_markers`` say.
+    Reused messages are shared between results: treat them as read-only.
+    """
+
+    def __init__(self) -> None:
+        self._regions: dict[CharacteristicRegion, RegionMsg] = {}
+        self._markers: dict[tuple, Marker | None] = {}
+        self._marker_view: tuple | None = None
+
+    def regions(self, regions: Iterable[CharacteristicRegion]) -> list[RegionMsg]:
+        """``[region_to_msg(r) for r in regions]``, reusing the messages of unchanged regions
+        (the cache keeps the regions of the last full model only)."""
+        regions = list(regions)
+        out = []
+        fresh = {}
+        cache = self._regions
+        for r in regions:
+            msg = cache.get(r)
+            if msg is None:
+                msg = region_to_msg(r)
+            fresh[r] = msg
+            out.append(msg)
+        self._regions = fresh
+        return out
+
+    def markers(self, regions: Iterable[CharacteristicRegion], *, known_lower: Sequence[float],
+                known_upper: Sequence[float], frame_id: str, stamp) -> MarkerArray:
+        """``region_markers(...)``, reusing the markers of unchanged regions (stamped anew)."""
+        lo, hi = marker_bounds(known_lower, known_upper)
+        view = (tuple(lo), tuple(hi), frame_id)
+        if view != self._marker_view:
+            self._markers = {}
+            self._marker_view = view
+        cache = self._markers
+        fresh: dict[tuple, Marker | None] = {}
+        markers = [Marker(action=Marker.DELETEALL)]
+        for r in regions:
+            key = (r.action, r.id, r.box, r.behaviour)
+            if key in cache:
+                m = cache[key]
+                if m is not None:
+                    m.header.stamp = stamp
+            else:
+                m = region_marker(r, lo, hi, frame_id, stamp)
+            fresh[key] = m
+            if m is not None:
+                markers.append(m)
+        self._markers = fresh
+        return MarkerArray(markers=markers)

@@ -24,7 +24,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
-from ginko_learner.conversions import region_markers, region_to_msg
+from ginko_learner.conversions import ModelMessages, region_to_msg
 from ginko_learner.errors import GinkoError
 from ginko_learner.experience import ExperienceBuilder
 from ginko_learner.initial_model import load_initial_model
@@ -36,7 +36,10 @@ from ginko_learner.replay import (apply_relearn, check_relearn, memory_from_para
                                   replay_journal)
 from ginko_learner.streams import take_queued
 
-BATCH_PERIOD = 0.002  # s the spin loop pauses between wake-ups
+#: s the spin loop pauses between wake-ups, so stream messages are taken in batches: 10 ms (up
+#: to ~40 messages at the graph's rate) took 0.7 s less CPU per 20,000-step wander than 2 ms;
+#: services wait at most this long more (acknowledgements go out every publish_period anyway).
+BATCH_PERIOD = 0.010
 STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         depth=10000, durability=DurabilityPolicy.VOLATILE)
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
@@ -116,6 +119,7 @@ class LearnerNode(Node):
         self._sensor_names = list(self.memory.sensor_names)
         self._names_warned = False
         self._published_version = -1
+        self._messages = ModelMessages()  # unchanged regions keep their messages
 
         # Each stream callback also takes whatever else is queued on both streams (see
         # ginko_learner.streams): one executor wake-up per batch instead of one per message.
@@ -279,7 +283,8 @@ class LearnerNode(Node):
         known = m.known_box()
         msg = ModelMsg(
             sensor_names=list(m.sensor_names), actions=list(m.actions),
-            regions=[region_to_msg(r) for r in regions],
+            regions=(self._messages.regions(regions) if not action
+                     else [region_to_msg(r) for r in regions]),
             known_lower=list(known.lower) if known else [],
             known_upper=list(known.upper) if known else [],
             experiences=m.experiences, misclassifications=m.misclassifications,
@@ -293,9 +298,9 @@ class LearnerNode(Node):
         known = self.memory.known_box()
         lo = known.lower if known else (0.0, 0.0)
         hi = known.upper if known else (1.0, 1.0)
-        return region_markers(self.memory.regions(), known_lower=lo, known_upper=hi,
-                              frame_id=self._params['frame_id'],
-                              stamp=self.get_clock().now().to_msg())
+        return self._messages.markers(self.memory.regions(), known_lower=lo, known_upper=hi,
+                                      frame_id=self._params['frame_id'],
+                                      stamp=self.get_clock().now().to_msg())
 
     # --- services ---------------------------------------------------------------------------
     def _classify(self, request: Classify.Request, response: Classify.Response):

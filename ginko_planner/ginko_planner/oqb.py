@@ -334,6 +334,58 @@ def _sweep_pieces(lower: Sequence[float], upper: Sequence[float], axis: int, sig
     return out
 
 
+def _sweep_signed_2d(signed: Sequence[float], axis: int, sign: int,
+                     records: Sequence[_Record], clearance: float) -> list[list[float]]:
+    """``_sweep_pieces`` of a 2-D subgoal given and returned as signed bounds (lower, -upper).
+
+    The same pieces in the same order, for the planner's common case: in two dimensions every
+    piece keeps the subgoal's far bound along ``axis`` and differs only in its cross-section
+    (one interval along the other sensor) and its reach, so the sweep is a stack of intervals
+    and a scan of the records' first four fields (offline replay of ``bench/plan_latency.py``:
+    the sweeps were ~40 % of a plan's time).
+    """
+    other = 1 - axis
+    if sign > 0:
+        entry = signed[axis]
+        signed_entry = entry
+    else:
+        entry = -signed[2 + axis]
+        signed_entry = -entry
+    out: list[list[float]] = []
+    stack = [(signed[other], -signed[2 + other])]
+    while stack:
+        b_lo, b_hi = stack.pop()
+        for record in records:
+            if record[0] < signed_entry and record[2] < b_hi and record[3] > b_lo:
+                reach = record[1]
+                break
+        else:
+            record = None
+            reach = -math.inf if sign > 0 else math.inf
+        if (reach < entry) if sign > 0 else (reach > entry):
+            row = list(signed)
+            row[other], row[2 + other] = b_lo, -b_hi
+            if sign > 0:
+                row[axis] = reach
+            else:
+                row[2 + axis] = -reach
+            out.append(row)
+        if record is None:
+            continue
+        q_lo, q_hi = record[2], record[3]
+        rest_lo = b_lo
+        if q_lo > b_lo:
+            piece_hi = q_lo - clearance
+            if piece_hi >= b_lo:
+                stack.append((b_lo, piece_hi))
+            rest_lo = q_lo
+        if q_hi < b_hi:
+            piece_lo = q_hi + clearance
+            if piece_lo <= b_hi:
+                stack.append((piece_lo, b_hi))
+    return out
+
+
 def _sort_obstructions(boxes: Sequence[tuple[tuple[float, ...], tuple[float, ...]]], axis: int,
                        sign: int) -> tuple[tuple[tuple[float, ...], tuple[float, ...]], ...]:
     """Obstructions nearest first for a sweep against ``sign`` (stable, so deterministic)."""
@@ -802,14 +854,21 @@ class PlanningModel:
                 key = tuple(signed)
                 found = memo.get(key)
                 if found is None:
-                    lo, hi = signed[:dim], [-v for v in signed[dim:]]
                     refs: list[int] = []
                     pieces: list[list[float]] = []
-                    for c, cls in enumerate(self.classes):
-                        for p_lo, p_hi in _sweep_pieces(lo, hi, cls.axis, cls.sign,
-                                                        cls.records, self.clearance):
-                            refs.append(base + c)
-                            pieces.append(list(p_lo) + [-v for v in p_hi])
+                    if dim == 2:
+                        for c, cls in enumerate(self.classes):
+                            swept = _sweep_signed_2d(signed, cls.axis, cls.sign, cls.records,
+                                                     self.clearance)
+                            refs.extend([base + c] * len(swept))
+                            pieces.extend(swept)
+                    else:
+                        lo, hi = signed[:dim], [-v for v in signed[dim:]]
+                        for c, cls in enumerate(self.classes):
+                            for p_lo, p_hi in _sweep_pieces(lo, hi, cls.axis, cls.sign,
+                                                            cls.records, self.clearance):
+                                refs.append(base + c)
+                                pieces.append(list(p_lo) + [-v for v in p_hi])
                     found = memo[key] = (refs, pieces)
                 si_list.extend([k] * len(found[0]))
                 ref_list.extend(found[0])

@@ -156,6 +156,31 @@ def test_sweep_passes_along_the_face_of_an_obstruction():
         Box((-INF, 6.0), (9.0, 7.0))]
 
 
+coordinates = st.one_of(st.integers(-6, 6).map(float), st.just(-INF), st.just(INF))
+
+
+@st.composite
+def boxes_2d(draw):
+    lo = [draw(coordinates.filter(lambda v: v < INF)) for _ in range(2)]
+    hi = [draw(coordinates.filter(lambda v, a=a: v >= a and v > -INF)) for a in lo]
+    return tuple(lo), tuple(hi)
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.lists(boxes_2d(), max_size=8), boxes_2d(), st.integers(0, 1), st.sampled_from((1, -1)),
+       st.sampled_from((0.0, 0.25, 1.0)))
+def test_the_2d_sweep_gives_the_general_sweeps_pieces_in_its_order(obstructions, goal, axis,
+                                                                     sign, clearance):
+    from ginko_planner.oqb import (_sort_obstructions, _sweep_pieces, _sweep_records,
+                                   _sweep_signed_2d)
+    records = _sweep_records(_sort_obstructions(obstructions, axis, sign), axis, sign)
+    lo, hi = goal
+    general = [list(p_lo) + [-v for v in p_hi]
+               for p_lo, p_hi in _sweep_pieces(lo, hi, axis, sign, records, clearance)]
+    signed = list(lo) + [-v for v in hi]
+    assert _sweep_signed_2d(signed, axis, sign, records, clearance) == general
+
+
 @st.composite
 def grid_models(draw):
     """Random partitions: per action a grid of cells with nominal or zero behaviour."""
