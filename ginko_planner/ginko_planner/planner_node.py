@@ -7,7 +7,8 @@ lock-step through the simulator, patch plans reactively, explore (or ask for ass
 /ginko/assistance/request, answered through /ginko/assist) when planning fails, and plan again
 on what the learner learned meanwhile. Plans being executed are latched on /ginko/active_plan.
 Navigation talks to the world through a private node, ginko_planner_lockstep
-(ginko_planner.lockstep), that only the navigation thread spins.
+(ginko_planner.lockstep), that only the navigation thread spins; /ginko/plan is served by a
+second private node, ginko_planner_plan, on a single-threaded executor of its own thread.
 """
 from __future__ import annotations
 
@@ -26,7 +27,8 @@ from ginko_msgs.srv import Plan as PlanSrv
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
+                             SingleThreadedExecutor)
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -48,6 +50,7 @@ PLAN_SERVICE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                               history=HistoryPolicy.KEEP_LAST, depth=1000,
                               durability=DurabilityPolicy.VOLATILE)
 COSTS = ('steps', 'expected_steps')
+PLAN_NODE_NAME = 'ginko_planner_plan'
 
 
 class NavigationAborted(Exception):
@@ -107,9 +110,19 @@ class PlannerNode(Node):
             raise GinkoError(f'parameter cost must be one of {COSTS}, got {cost!r}')
         self._model_msg: ModelMsg | None = None
         self._planning_model: PlanningModel | None = None
+        self._model_lock = threading.Lock()  # the model is swapped and read on three threads
         self._configuration: list[float] | None = None
         self.create_subscription(ModelMsg, '/ginko/model', self._on_model, LATCHED_QOS)
-        self.create_service(PlanSrv, '/ginko/plan', self._plan, qos_profile=PLAN_SERVICE_QOS)
+        # /ginko/plan on a private node that main() spins on a SingleThreadedExecutor in a
+        # thread of its own: served through this node's MultiThreadedExecutor (which the
+        # navigation action needs) a request took ~0.6 ms more outside the callback and its
+        # planning ~0.5 ms more, the executor's threads contending for the GIL
+        # (bench/plan_latency.py). The name is resolved here, so remapping it still works.
+        self.plan_node = rclpy.create_node(PLAN_NODE_NAME, context=self.context,
+                                           use_global_arguments=False,
+                                           start_parameter_services=False)
+        self.plan_node.create_service(PlanSrv, self.resolve_service_name('/ginko/plan'),
+                                      self._plan, qos_profile=PLAN_SERVICE_QOS)
 
         # Navigation: the action's execute callback blocks its own thread for the whole task and
         # talks to the world through its own LockstepLink (see ginko_planner.lockstep).
@@ -136,13 +149,22 @@ class PlannerNode(Node):
             callback_group=ReentrantCallbackGroup())
 
     def _on_model(self, msg: ModelMsg) -> None:
-        self._model_msg = msg
-        self._planning_model = None  # built on the next request: most models are never used
+        self._set_model(msg)
+
+    def _set_model(self, msg: ModelMsg) -> None:
+        with self._model_lock:
+            self._model_msg = msg
+            self._planning_model = None  # built on the next request: most are never used
 
     def planning_model(self) -> PlanningModel | None:
-        if self._planning_model is None and self._model_msg is not None:
-            self._planning_model = PlanningModel(model_from_msg(self._model_msg))
-        return self._planning_model
+        return self._model()[1]
+
+    def _model(self) -> tuple[ModelMsg | None, PlanningModel | None]:
+        """The newest model message and its PlanningModel, as one consistent pair."""
+        with self._model_lock:
+            if self._planning_model is None and self._model_msg is not None:
+                self._planning_model = PlanningModel(model_from_msg(self._model_msg))
+            return self._model_msg, self._planning_model
 
     def _plan(self, request: PlanSrv.Request, response: PlanSrv.Response):
         start_time = time.perf_counter()
@@ -156,16 +178,16 @@ class PlannerNode(Node):
         return response
 
     def _answer(self, request: PlanSrv.Request, response: PlanSrv.Response):
-        pm = self.planning_model()
-        if pm is None or self._model_msg is None:
+        model_msg, pm = self._model()
+        if pm is None or model_msg is None:
             response.success = False
             response.message = 'no model yet: the learner has not published /ginko/model'
             return response
-        dim = len(self._model_msg.sensor_names)
+        dim = len(model_msg.sensor_names)
         if len(request.goal_lower) != dim or len(request.goal_upper) != dim:
             raise GinkoError(
                 f'goal_lower and goal_upper need {dim} values, one per sensor '
-                f'{list(self._model_msg.sensor_names)}; got {len(request.goal_lower)} and '
+                f'{list(model_msg.sensor_names)}; got {len(request.goal_lower)} and '
                 f'{len(request.goal_upper)}')
         goal = goal_box(request.goal_lower, request.goal_upper)
         if request.start:
@@ -265,8 +287,8 @@ class PlannerNode(Node):
             raise NavigationAborted(str(err)) from None
         if not response.success:
             raise NavigationAborted(f'the learner gave no model: {response.message}')
-        self._model_msg = response.model
-        self._planning_model = None
+        self._set_model(response.model)
+        self.navigation_model_version = response.model.version
         return model_from_msg(response.model)
 
     def _publish_plan(self, result, target, goal: Box, revision: int) -> None:
@@ -412,15 +434,33 @@ class _RemoteLearner:
 
     def model(self):
         model = self._node.model_for_navigation()
-        self.version = self._node._model_msg.version
+        self.version = self._node.navigation_model_version
         return model
+
+
+def _serve_plans(plan_node: Node, stop: threading.Event) -> None:
+    """The /ginko/plan thread: its node on a single-threaded executor until shutdown."""
+    executor = SingleThreadedExecutor(context=plan_node.context)
+    executor.add_node(plan_node)
+    try:
+        while not stop.is_set() and plan_node.context.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except ExternalShutdownException:
+        pass
+    finally:
+        executor.remove_node(plan_node)
 
 
 def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args)
     node = None
+    plan_thread = None
+    stop_plans = threading.Event()
     try:
         node = PlannerNode()
+        plan_thread = threading.Thread(target=_serve_plans, args=(node.plan_node, stop_plans),
+                                       name='plan_service', daemon=True)
+        plan_thread.start()
         executor = MultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
         while rclpy.ok():
@@ -431,7 +471,11 @@ def main(args: list[str] | None = None) -> int:
         print(f'planner_node: {err}', file=sys.stderr)
         return 2
     finally:
+        stop_plans.set()
+        if plan_thread is not None:
+            plan_thread.join(timeout=2.0)  # before its node goes
         if node is not None:
+            node.plan_node.destroy_node()
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -156,13 +156,16 @@ def test_sweep_passes_along_the_face_of_an_obstruction():
         Box((-INF, 6.0), (9.0, 7.0))]
 
 
-coordinates = st.one_of(st.integers(-6, 6).map(float), st.just(-INF), st.just(INF))
-
-
 @st.composite
 def boxes_2d(draw):
-    lo = [draw(coordinates.filter(lambda v: v < INF)) for _ in range(2)]
-    hi = [draw(coordinates.filter(lambda v, a=a: v >= a and v > -INF)) for a in lo]
+    """Boxes on a coarse grid (shared faces, degenerate sides) with infinite sides too."""
+    lo, hi = [], []
+    for _ in range(2):
+        a = draw(st.one_of(st.integers(-6, 6).map(float), st.just(-INF)))
+        width = draw(st.one_of(st.integers(0, 6).map(float), st.just(INF)))
+        lo.append(a)
+        hi.append(INF if a == -INF and width != INF and draw(st.booleans()) else
+                  (draw(st.integers(-6, 6).map(float)) if a == -INF else a + width))
     return tuple(lo), tuple(hi)
 
 
