@@ -91,3 +91,26 @@ def acquire_domain(domain: int):
         return acquire(domain)[1]
     except SessionError as err:
         raise BenchError(str(err)) from None
+
+
+class BenchNode:
+    """One private rclpy context, node and single-threaded executor of a bench process, on
+    ``domain`` and with rclpy's signal handlers off (the bench handles SIGINT and SIGTERM)."""
+
+    def __init__(self, domain: int, name: str) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, domain_id=domain,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(name, context=self.context,
+                                      start_parameter_services=False)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)

@@ -185,6 +185,11 @@ def main() -> None:
     parser.add_argument('--domain', type=int, default=230)
     parser.add_argument('--no-record', action='store_true')
     args = parser.parse_args()
+    if args.steps < 1:
+        parser.error(f'--steps must be at least 1, got {args.steps}')
+    if not 1 <= args.domain <= 232:  # the ping-pongs run on the domain below the graph's
+        parser.error(f'--domain must be 1..232 (Fast DDS limit; the ping-pongs use the one '
+                     f'below), got {args.domain}')
     pp = pingpong(args.steps, args.domain - 1, 'events')
     pp_single = pingpong(args.steps, args.domain - 1, 'single')
     pp_followed = pingpong(args.steps, args.domain - 1, 'events', followers=3)

@@ -43,8 +43,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from benchkit import (BARE_SERVER, BenchError, acquire_domain, check_domain, check_modules,
-                      die_with_parent, stop_on_signals)
+from benchkit import (BARE_SERVER, BenchError, BenchNode, acquire_domain, check_domain,
+                      check_modules, die_with_parent, stop_on_signals)
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 PROG = 'plan_latency'
@@ -199,21 +199,11 @@ def plan_requests(world, n: int, goal_size: float, seed: int) -> list:
 # ------------------------------------------------------------------------------ the client
 
 
-class Client:
+class Client(BenchNode):
     """One rclpy context and node of this process: calls in a ``spin_once`` loop."""
 
     def __init__(self, domain: int) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
-        self._rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('bench_plan_latency', context=self.context,
-                                      start_parameter_services=False)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(domain, 'bench_plan_latency')
 
     def call(self, client, request, timeout: float):
         """(response or None when no answer came within ``timeout``, seconds)."""
@@ -242,10 +232,6 @@ class Client:
         while time.monotonic() < end:
             self.executor.spin_once(timeout_sec=max(end - time.monotonic(), 0.0))
 
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self._rclpy.try_shutdown(context=self.context)
 
 
 def percentile(values: list[float], q: float) -> float:

@@ -37,8 +37,8 @@ import threading
 import time
 from pathlib import Path
 
-from benchkit import (BARE_SERVER, BenchError, acquire_domain, check_domain, check_modules,
-                      die_with_parent, stop_on_signals)
+from benchkit import (BARE_SERVER, BenchError, BenchNode, acquire_domain, check_domain,
+                      check_modules, die_with_parent, stop_on_signals)
 
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 PROG = 'startup'
@@ -83,21 +83,11 @@ def stop_all() -> None:
         stop(process, 30.0)
 
 
-class Probe:
+class Probe(BenchNode):
     """A fresh rclpy context and node of this process that asks services until they answer."""
 
     def __init__(self, domain: int, services: dict) -> None:
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.signals import SignalHandlerOptions
-        self._rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=domain,
-                   signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('bench_startup_probe', context=self.context,
-                                      start_parameter_services=False)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(domain, 'bench_startup_probe')
         self.clients = {name: (self.node.create_client(kind, name), request)
                         for name, (kind, request) in services.items()}
         self.answered: dict[str, float] = {}
@@ -130,10 +120,6 @@ class Probe:
                 del self._pending[name]
         self.executor.spin_once(timeout_sec=0.01)
 
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self._rclpy.try_shutdown(context=self.context)
 
 
 def _alive(pid: int, marker: str) -> bool:
