@@ -7,14 +7,21 @@ pair of the graph (explorer and simulator) uses; the same ping-pong with the def
 SingleThreadedExecutor is printed beside it, and the EventsExecutor ping-pong again with three
 passive followers (reliable raw readers of both topics in their own processes, taking their
 queues in batches every 10 ms, as the learner, monitor and recorder follow the graph's streams):
-every reader of a topic costs its writer a delivery on the critical path of each step. Both figures, and the graph's, time the loop only
-(from the first message to the last answer): start-up and discovery are left out of all three,
-and the explorer process's whole time is printed apart.
+every reader of a topic costs its writer a delivery on the critical path of each step.
+
+The graph runs as ``scripts/ginko run`` starts it (``--cpu-affinity auto``): on a machine of 2-3
+cores the lock-step pair on one core and the other nodes on the rest (``GinkoSession``,
+``lockstep_cpus``). Then the followed ping-pong is printed placed the same way, and the graph is
+run a second time placed by the OS, so both placements stand beside their peers. Every figure
+times the loop only (from the first message to the last answer): start-up and discovery are
+left out, and the explorer process's whole time is printed apart.
 
 Run: scripts/ginko env-wrapped python, e.g. `eval "$(scripts/ginko env)"; python bench/graph_rate.py`
 Last line: one JSON object with graph_steps_per_s, inproc_steps_per_s, pingpong_steps_per_s,
 pingpong_single_steps_per_s, pingpong_followed_steps_per_s, ratio_to_limit (graph over the
-EventsExecutor ping-pong) and ratio_to_followed (graph over the followed ping-pong).
+EventsExecutor ping-pong) and ratio_to_followed (graph over the followed ping-pong); with a
+placed graph also pingpong_followed_placed_steps_per_s, graph_unplaced_steps_per_s and
+graph_cpus.
 """
 from __future__ import annotations
 
@@ -96,20 +103,28 @@ else:
 '''
 
 
-def pingpong(steps: int, domain: int, kind: str, followers: int = 0) -> float:
+def _on(cpus):
+    """A Popen preexec_fn putting the process on ``cpus`` (None: anywhere)."""
+    return None if cpus is None else (lambda: os.sched_setaffinity(0, cpus))
+
+
+def pingpong(steps: int, domain: int, kind: str, followers: int = 0, cpus=None) -> float:
     """Steps/s of a bare lock-step ping-pong; ``kind``: the executor of both ends, 'events'
     (rclpy's EventsExecutor, as the explorer and the simulator use) or 'single';
-    ``followers``: passive reader processes of both topics."""
+    ``followers``: passive reader processes of both topics; ``cpus``: None, or (cores of the
+    pair, cores of the followers) as ``GinkoSession`` places the graph."""
     env = {**os.environ, 'ROS_DOMAIN_ID': str(domain)}
+    pair, rest = cpus if cpus is not None else (None, None)
     others = []
     try:
         for role in ['pong'] + ['follow'] * followers:
             others.append(subprocess.Popen([sys.executable, '-c', PINGPONG, role, '0', kind],
-                                           env=env, stdout=subprocess.PIPE, text=True))
+                                           env=env, stdout=subprocess.PIPE, text=True,
+                                           preexec_fn=_on(pair if role == 'pong' else rest)))
             assert others[-1].stdout.readline().strip() == 'ready'
         out = subprocess.run([sys.executable, '-c', PINGPONG, 'ping', str(steps), kind,
                               str(followers)], env=env, capture_output=True, text=True,
-                             timeout=600, check=True)
+                             timeout=600, check=True, preexec_fn=_on(pair))
         return float(out.stdout.strip().splitlines()[-1])
     finally:
         for process in others:
@@ -140,11 +155,12 @@ def inproc(steps: int, seed: int) -> float:
     return steps / (time.perf_counter() - t)
 
 
-def graph(steps: int, seed: int, domain: int, record: bool) -> dict:
-    """The wander through the real graph: explorer -> sim -> learner (+ recorder), lock-step."""
+def graph(steps: int, seed: int, domain: int, record: bool, cpu_affinity: str = 'off') -> dict:
+    """The wander through the real graph: explorer -> sim -> learner (+ recorder), lock-step;
+    ``cpu_affinity`` as ``GinkoSession``'s ('auto' is what ``scripts/ginko run`` does)."""
     from ginko_commander import GinkoCommander, GinkoSession
     out = Path(tempfile.mkdtemp(prefix='ginko-graph-rate-'))
-    session = GinkoSession(out=out, domain=domain, record=record)
+    session = GinkoSession(out=out, domain=domain, record=record, cpu_affinity=cpu_affinity)
     session.start()
     try:
         with GinkoCommander(domain_id=domain) as commander:
@@ -152,7 +168,8 @@ def graph(steps: int, seed: int, domain: int, record: bool) -> dict:
             run = subprocess.run(
                 [sys.executable, '-m', 'ginko_monitor.explorer_node', '--ros-args',
                  '-p', f'steps:={steps}', '-p', f'seed:={seed}'],
-                env=session.env, capture_output=True, text=True, timeout=3600)
+                env=session.env, capture_output=True, text=True, timeout=3600,
+                preexec_fn=session.preexec_fn('ginko_explorer'))
             process_s = time.perf_counter() - t
             if run.returncode != 0:
                 raise RuntimeError(f'explorer failed: {run.stderr[-2000:]}')
@@ -175,7 +192,7 @@ def graph(steps: int, seed: int, domain: int, record: bool) -> dict:
         session.stop()
     return {'steps_per_s': steps / wander_s, 'learned': learned, 'process_s': process_s,
             'learner_caught_up_s': caught_up_s - (process_s - wander_s), 'wander_s': wander_s,
-            'out': str(out)}
+            'out': str(out), 'cpus': session.cpus}
 
 
 def main() -> None:
@@ -184,6 +201,9 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--domain', type=int, default=230)
     parser.add_argument('--no-record', action='store_true')
+    parser.add_argument('--cpu-affinity', choices=('auto', 'lockstep', 'off'), default='auto',
+                        help="the graph's placement, as scripts/ginko run's option (default "
+                             "auto, its default); a placed graph is run unplaced too")
     args = parser.parse_args()
     if args.steps < 1:
         parser.error(f'--steps must be at least 1, got {args.steps}')
@@ -194,17 +214,35 @@ def main() -> None:
     pp_single = pingpong(args.steps, args.domain - 1, 'single')
     pp_followed = pingpong(args.steps, args.domain - 1, 'events', followers=3)
     ip = inproc(args.steps, args.seed)
-    g = graph(args.steps, args.seed, args.domain, not args.no_record)
+    g = graph(args.steps, args.seed, args.domain, not args.no_record, args.cpu_affinity)
+    nodes = 'GINKO graph'
     rows = [('bare rclpy ping-pong, 2 processes, EventsExecutor (limit)', pp),
             ('bare rclpy ping-pong, SingleThreadedExecutor', pp_single),
-            ('EventsExecutor ping-pong + 3 passive followers (as the graph)', pp_followed),
-            ('GINKO graph: explorer <-> sim; learner, monitor'
-             + ('' if args.no_record else ', recorder'), g['steps_per_s']),
-            ('pure modules in one process', ip)]
-    print(f'{args.steps} lock-step steps, seed {args.seed}')
-    print(f'{"what":<64} {"steps/s":>10} {"vs limit":>9}')
+            ('EventsExecutor ping-pong + 3 passive followers (as the graph)', pp_followed)]
+    placed = g['cpus']
+    figures = {}
+    if placed is not None:
+        pair, rest = (','.join(map(str, sorted(c))) for c in placed)
+        pp_placed = pingpong(args.steps, args.domain - 1, 'events', followers=3, cpus=placed)
+        unplaced = graph(args.steps, args.seed, args.domain, not args.no_record, 'off')
+        rows += [(f'  the same, pair on core {pair}, followers on {rest} (as the graph)',
+                  pp_placed),
+                 (f'{nodes}: pair on core {pair}, the rest on {rest} '
+                  f'(--cpu-affinity {args.cpu_affinity})', g['steps_per_s']),
+                 ('  the same graph placed by the OS (--cpu-affinity off)',
+                  unplaced['steps_per_s'])]
+        figures = {'pingpong_followed_placed_steps_per_s': round(pp_placed, 1),
+                   'graph_unplaced_steps_per_s': round(unplaced['steps_per_s'], 1),
+                   'graph_cpus': [sorted(c) for c in placed]}
+    else:
+        rows.append((nodes + ' (placed by the OS)', g['steps_per_s']))
+    rows.append(('pure modules in one process', ip))
+    print(f'{args.steps} lock-step steps, seed {args.seed}; the graph: explorer <-> sim, '
+          f'followed by learner, monitor, planner' + ('' if args.no_record else ', recorder'))
+    width = max(len(name) for name, _ in rows)
+    print(f'{"what":<{width}} {"steps/s":>10} {"vs limit":>9}')
     for name, rate in rows:
-        print(f'{name:<64} {rate:>10.0f} {rate / pp:>8.2f}x')
+        print(f'{name:<{width}} {rate:>10.0f} {rate / pp:>8.2f}x')
     print(f'explorer process {g["process_s"]:.1f} s in all, of which the timed wander '
           f'{g["wander_s"]:.1f} s (the rest: its start-up and discovery)')
     print(f'learner acknowledged {g["learned"]} of {args.steps} experiences '
@@ -216,6 +254,7 @@ def main() -> None:
                       'pingpong_followed_steps_per_s': round(pp_followed, 1),
                       'ratio_to_followed': round(g['steps_per_s'] / pp_followed, 3),
                       'ratio_to_limit': round(g['steps_per_s'] / pp, 3),
+                      **figures, 'cpu_affinity': args.cpu_affinity,
                       'learned': g['learned'], 'steps': args.steps}))
 
 

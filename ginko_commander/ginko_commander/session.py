@@ -27,6 +27,34 @@ RECORDER_READY = 'the recorder (subscribed to the streams)'
 DOMAIN_LOCK_DIR = Path('/tmp/ginko-domains')
 MAX_DOMAIN = 232  # Fast DDS cannot open the ports of higher domains
 RESTART_EPISODES = 1_000_000  # a simulator restarted k times numbers its episodes from k * this
+CPU_AFFINITY = ('off', 'lockstep', 'auto')
+# The lock-step pair: the simulator and the process that drives it one round trip a step.
+LOCKSTEP_NODES = frozenset({'ginko_sim', 'ginko_explorer'})
+AUTO_MOST_CPUS = 3  # 'auto' places the pair on machines with at most this many cores
+
+
+def lockstep_cpus(mode: str, allowed: set[int] | frozenset[int]
+                  ) -> Optional[tuple[frozenset[int], frozenset[int]]]:
+    """(cores of the lock-step pair, cores of every other node), or None: leave it to the OS.
+
+    A lock-step step is serial: the explorer waits for the simulator and the simulator for the
+    explorer, so the pair never needs two cores at once, and sharing one costs it nothing. The
+    followers of the streams (learner, recorder, monitor, planner) wake on every message the
+    pair publishes; where they share the pair's cores they delay its wake-ups, which is what
+    most of a step's time is on a machine with few cores (``bench/graph_rate.py``: on 2 cores
+    the wander went from ~1,800 to ~2,100 steps/s with the pair on one core and the rest on
+    the other). ``mode``: 'off' (the OS decides), 'lockstep' (the pair on the lowest allowed
+    core, the others on the rest; needs two allowed cores) or 'auto' ('lockstep' on machines
+    with 2 to ``AUTO_MOST_CPUS`` allowed cores: with more, the followers have cores of their
+    own). ``allowed``: the cores this process may use (``os.sched_getaffinity(0)``).
+    """
+    if mode not in CPU_AFFINITY:
+        raise SessionError(f'cpu_affinity must be one of {", ".join(CPU_AFFINITY)}, '
+                           f'got {mode!r}')
+    cores = sorted(allowed)
+    if mode == 'off' or len(cores) < 2 or (mode == 'auto' and len(cores) > AUTO_MOST_CPUS):
+        return None
+    return frozenset(cores[:1]), frozenset(cores[1:])
 
 
 class SessionError(Exception):
@@ -95,6 +123,9 @@ class GinkoSession:
         localhost_only: discover nothing beyond this machine.
         overrides: per node name, parameters that win over the params file.
         python: interpreter for the node processes.
+        cpu_affinity: where the node processes run (``lockstep_cpus``): 'off' (the default:
+            the OS decides; also for several graphs on one machine at once), 'lockstep' or
+            'auto'. Processes started beside the session take theirs from ``preexec_fn``.
     """
 
     def __init__(self, *, out: Path | str, domain: Optional[int] = None,
@@ -102,12 +133,14 @@ class GinkoSession:
                  record: bool = True, localhost_only: bool = True,
                  overrides: Optional[dict[str, dict]] = None,
                  python: str = sys.executable, restart: bool = True,
-                 max_restarts: int = 5) -> None:
+                 max_restarts: int = 5, cpu_affinity: str = 'off') -> None:
         self.out = Path(out).resolve()
         self.params = Path(params).resolve() if params else default_params_file()
         if not self.params.is_file():
             raise SessionError(f'params file {self.params} does not exist')
         self._check_params(self.params)
+        self.cpu_affinity = cpu_affinity
+        self.cpus = lockstep_cpus(cpu_affinity, os.sched_getaffinity(0))
         self._preferred_domain = domain
         self.domain: Optional[int] = None
         self._domain_lock: Optional[IO[str]] = None
@@ -166,6 +199,35 @@ class GinkoSession:
             cmd += ['-p', f'{key}:={_param_literal(value)}']
         return cmd
 
+    def cpus_for(self, name: str) -> Optional[frozenset[int]]:
+        """The cores a process of node ``name`` runs on; None: wherever the OS puts it."""
+        if self.cpus is None:
+            return None
+        return self.cpus[0] if name in LOCKSTEP_NODES else self.cpus[1]
+
+    def cpus_line(self) -> Optional[str]:
+        """Where the processes run, in one line for the user; None when the OS decides."""
+        if self.cpus is None:
+            return None
+        pair, others = (','.join(map(str, sorted(c))) for c in self.cpus)
+        return (f'cores: the simulator and the explorer on {pair}, the other nodes on '
+                f'{others} (--cpu-affinity {self.cpu_affinity}; off lets the OS decide)')
+
+    def preexec_fn(self, name: str):
+        """For ``subprocess.Popen(preexec_fn=...)`` of a process started beside the session
+        (``ginko_explorer``): puts it on its cores (``cpus_for``) and ends it with the
+        session's process, as the session's own nodes."""
+        cpus = self.cpus_for(name)
+
+        def prepare() -> None:
+            if cpus is not None:
+                try:  # inherited by every thread the process starts
+                    os.sched_setaffinity(0, cpus)
+                except OSError:
+                    pass  # a placement the system refuses: the OS decides, as with 'off'
+            _die_with_parent()
+        return prepare
+
     # --- life cycle -------------------------------------------------------------------------
     def start(self, timeout: float = 60.0) -> None:
         """Start every node and wait until every service and action answers."""
@@ -187,7 +249,8 @@ class GinkoSession:
                        f'{" ".join(self._command(node))}\n')
         node.process = subprocess.Popen(self._command(node), env=self.env, stdout=node.log,
                                         stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                        start_new_session=True, preexec_fn=_die_with_parent)
+                                        start_new_session=True,
+                                        preexec_fn=self.preexec_fn(node.name))
         node.started_at = time.monotonic()
 
     def wait_ready(self, timeout: float) -> float:
@@ -290,8 +353,11 @@ class GinkoSession:
     def _write_session_file(self) -> None:
         info = {'domain': self.domain, 'out': str(self.out), 'params': str(self.params),
                 'localhost_only': self.localhost_only, 'record': self.record,
+                'cpu_affinity': self.cpu_affinity,
                 'nodes': {n.name: {'pid': n.process.pid if n.process else None,
-                                   'restarts': n.restarts, 'parameters': n.parameters}
+                                   'restarts': n.restarts, 'parameters': n.parameters,
+                                   'cpus': sorted(c) if (c := self.cpus_for(n.name)) is not None
+                                   else None}
                           for n in self.nodes},
                 'events': self.events}
         # Atomically: tools and tests read it while the session rewrites it.
@@ -417,9 +483,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument('--world')
     parser.add_argument('--params')
     parser.add_argument('--no-record', action='store_true')
+    parser.add_argument('--cpu-affinity', choices=CPU_AFFINITY, default='auto')
     args = parser.parse_args(argv)
     session = GinkoSession(out=args.out, domain=args.domain, world=args.world,
-                           params=args.params, record=not args.no_record)
+                           params=args.params, record=not args.no_record,
+                           cpu_affinity=args.cpu_affinity)
     return run_until_signalled(session, print)
 
 

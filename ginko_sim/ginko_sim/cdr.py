@@ -13,8 +13,7 @@ that are no such message raise ``CdrError`` instead of giving garbage. No rclpy 
 from __future__ import annotations
 
 import struct
-from dataclasses import dataclass
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 _HEADER = b'\x00\x01\x00\x00'  # CDR, little endian
 _NS_PER_S = 1_000_000_000
@@ -160,8 +159,18 @@ class CdrError(ValueError):
     """Bytes that are not a CDR message of the expected type."""
 
 
+_UNPACK = {e: {fmt: struct.Struct(e + fmt).unpack_from for fmt in ('I', 'Q', 'iI', 'B')}
+           for e in '<>'}
+
+
 class _Reader:
-    """Reads CDR fields in order, checking every length against the data."""
+    """Reads CDR fields in order, checking every length against the data.
+
+    Straight-line code on precompiled structs: the simulator decodes every command and the
+    explorer every answer on the lock-step path, where a step is ~0.5 ms in all.
+    """
+
+    __slots__ = ('data', 'pos', 'what', 'size', '_u32', '_u64', '_stamp', '_u8')
 
     def __init__(self, data: bytes, what: str) -> None:
         if len(data) < 4 or data[0] != 0 or data[1] not in (0, 1):
@@ -169,33 +178,36 @@ class _Reader:
         self.data = data
         self.pos = 4
         self.what = what
-        self.e = '<' if data[1] == 1 else '>'
+        self.size = len(data)
+        unpack = _UNPACK['<' if data[1] == 1 else '>']
+        self._u32, self._u64, self._stamp, self._u8 = (unpack['I'], unpack['Q'], unpack['iI'],
+                                                        unpack['B'])
 
-    def _take(self, fmt: str, size: int) -> tuple:
-        self.pos += -(self.pos - 4) % size
-        end = self.pos + struct.calcsize(fmt)
-        if end > len(self.data):
-            raise CdrError(f'not a {self.what}: it ends at byte {len(self.data)}')
-        out = struct.unpack_from(self.e + fmt, self.data, self.pos)
+    def _at(self, align: int, size: int) -> int:
+        """The offset of the next field of ``size`` bytes aligned to ``align``; moves past it."""
+        pos = self.pos + (-(self.pos - 4) % align)
+        end = pos + size
+        if end > self.size:
+            raise CdrError(f'not a {self.what}: it ends at byte {self.size}')
         self.pos = end
-        return out
+        return pos
 
     def u32(self) -> int:
-        return self._take('I', 4)[0]
+        return self._u32(self.data, self._at(4, 4))[0]
 
     def u64(self) -> int:
-        return self._take('Q', 8)[0]
+        return self._u64(self.data, self._at(8, 8))[0]
 
     def stamp(self) -> tuple[int, int]:
-        return self._take('iI', 4)  # type: ignore[return-value]
+        return self._stamp(self.data, self._at(4, 8))  # type: ignore[return-value]
 
     def boolean(self) -> bool:
-        return self._take('B', 1)[0] != 0
+        return self.data[self._at(1, 1)] != 0
 
     def string(self) -> str:
-        n = self.u32()
+        n = self._u32(self.data, self._at(4, 4))[0]
         end = self.pos + n
-        if n == 0 or end > len(self.data) or self.data[end - 1] != 0:
+        if n == 0 or end > self.size or self.data[end - 1] != 0:
             raise CdrError(f'not a {self.what}: a string runs past its end')
         try:
             text = self.data[self.pos:end - 1].decode('utf-8')
@@ -205,8 +217,7 @@ class _Reader:
         return text
 
 
-@dataclass(frozen=True)
-class CommandFields:
+class CommandFields(NamedTuple):
     """The fields of a ginko_msgs/msg/ActionCommand."""
 
     sec: int
@@ -217,8 +228,7 @@ class CommandFields:
     source: str
 
 
-@dataclass(frozen=True)
-class ExecutedFields:
+class ExecutedFields(NamedTuple):
     """The fields of a ginko_msgs/msg/ExecutedAction."""
 
     sec: int
@@ -233,23 +243,71 @@ class ExecutedFields:
     message: str
 
 
+# Layouts seen before, per message length: the bytes between and after the numbers (strings,
+# their lengths, padding, and the trailing alignment a received payload may carry, which its
+# encapsulation header counts) and where the numbers are. A message whose bytes between its numbers equal
+# a known layout's decodes as the full reader would (what it reads depends on nothing else),
+# so the lock-step path only unpacks numbers. Bounded: free text (rejection messages) clears it.
+_MOST_LAYOUTS = 64
+_command_layouts: dict[int, list[tuple[bytes, bytes, int, bytes, tuple[str, str, str]]]] = {}
+_executed_layouts: dict[int, list[tuple[bytes, bytes, int, bytes, int, bytes, tuple]]] = {}
+_LE_STAMP = _UNPACK['<']['iI']
+_LE_U64 = _UNPACK['<']['Q']
+_LE_U32 = _UNPACK['<']['I']
+
+
+def _remember(table: dict, size: int, layout: tuple) -> None:
+    if sum(len(v) for v in table.values()) >= _MOST_LAYOUTS:
+        table.clear()
+    table.setdefault(size, []).append(layout)
+
+
 def decode_command(data: bytes) -> CommandFields:
     """A raw ginko_msgs/msg/ActionCommand; raises CdrError when it is none."""
+    for head, prefix, at, rest, (frame_id, action, source) in _command_layouts.get(
+            len(data), ()):
+        if data.startswith(prefix, 12) and data.endswith(rest) and data.startswith(head):
+            sec, nanosec = _LE_STAMP(data, 4)
+            return CommandFields(sec, nanosec, frame_id, action, _LE_U64(data, at)[0], source)
     r = _Reader(data, 'ginko_msgs/msg/ActionCommand')
     sec, nanosec = r.stamp()
-    return CommandFields(sec, nanosec, r.string(), r.string(), r.u64(), r.string())
+    frame_id, action = r.string(), r.string()
+    command_id = r.u64()
+    at = r.pos - 8
+    source = r.string()
+    if data[1] == 1:  # little endian, as the fast path reads (trailing padding is kept in rest)
+        _remember(_command_layouts, len(data),
+                  (data[:4], data[12:at], at, data[at + 8:], (frame_id, action, source)))
+    return CommandFields(sec, nanosec, frame_id, action, command_id, source)
 
 
 def decode_executed(data: bytes) -> ExecutedFields:
     """A raw ginko_msgs/msg/ExecutedAction; raises CdrError when it is none."""
+    for head, prefix, step_at, middle, command_at, rest, strings in _executed_layouts.get(
+            len(data), ()):
+        if data.startswith(prefix, 12) and data.startswith(middle, step_at + 12) and \
+                data.endswith(rest) and data.startswith(head):
+            sec, nanosec = _LE_STAMP(data, 4)
+            frame_id, action, source, success, message = strings
+            return ExecutedFields(sec, nanosec, frame_id, _LE_U64(data, step_at)[0],
+                                  _LE_U32(data, step_at + 8)[0], action,
+                                  _LE_U64(data, command_at)[0], source, success, message)
     r = _Reader(data, 'ginko_msgs/msg/ExecutedAction')
     sec, nanosec = r.stamp()
     frame_id = r.string()
     step = r.u64()
+    step_at = r.pos - 8
     episode = r.u32()
     action = r.string()
     command_id = r.u64()
+    command_at = r.pos - 8
     source = r.string()
     success = r.boolean()
+    message = r.string()
+    if data[1] == 1:
+        _remember(_executed_layouts, len(data),
+                  (data[:4], data[12:step_at], step_at, data[step_at + 12:command_at],
+                   command_at, data[command_at + 8:],
+                   (frame_id, action, source, success, message)))
     return ExecutedFields(sec, nanosec, frame_id, step, episode, action, command_id, source,
-                          success, r.string())
+                          success, message)

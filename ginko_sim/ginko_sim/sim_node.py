@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 import sys
+import time
 from typing import Any, Sequence
 
 import rclpy
@@ -280,7 +281,10 @@ class SimNode(Node):
         """One action step: physics, then its Configuration, then its ExecutedAction."""
         values = self._sim.step_index(index)
         self._step += 1
-        now = self._clock.now().nanoseconds
+        # The node clock's time: system time unless /clock drives it (use_sim_time), read
+        # directly then (rclpy's Clock.now() costs ~6 us, ~1 % of a lock-step step).
+        now = self._clock.now().nanoseconds if self._clock.ros_time_is_active \
+            else time.time_ns()
         self._publish_configuration(now, values)
         self._publish_executed(step=self._step, episode=self._episode, action=action,
                                command_id=command_id, source=source, success=True, message='',

@@ -28,6 +28,11 @@ def add_graph_arguments(parser) -> None:
     parser.add_argument('--no-record', action='store_true', help='do not record a bag')
     parser.add_argument('--all-interfaces', action='store_true',
                         help='discover beyond localhost (default: localhost only)')
+    parser.add_argument('--cpu-affinity', choices=('auto', 'lockstep', 'off'), default='auto',
+                        help='lockstep: the simulator and the explorer on one core, the other '
+                             'nodes on the rest (faster lock-step on few cores); auto: lockstep '
+                             'on machines with 2-3 cores; off: the OS decides (use it for '
+                             'several graphs at once). Default: auto')
 
 
 def run_folder(out: Path | None) -> Path:
@@ -64,7 +69,8 @@ def make_session(args):
         return GinkoSession(out=run_folder(args.out), domain=args.domain, world=args.world,
                             params=args.params, record=not args.no_record,
                             localhost_only=not args.all_interfaces,
-                            overrides=parse_overrides(args.set))
+                            overrides=parse_overrides(args.set),
+                            cpu_affinity=args.cpu_affinity)
     except SessionError as err:
         raise CommandError(str(err)) from err
 

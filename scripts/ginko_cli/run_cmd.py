@@ -45,7 +45,8 @@ def wander(session, commander, steps: int, seed: int, max_hold: int) -> float:
     proc = subprocess.Popen(
         [sys.executable, '-m', 'ginko_monitor.explorer_node', '--ros-args',
          '-p', f'steps:={steps}', '-p', f'seed:={seed}', '-p', f'max_hold:={max_hold}'],
-        env=session.env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        env=session.env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+        preexec_fn=session.preexec_fn('ginko_explorer'))
     start = time.monotonic()
     tty = sys.stdout.isatty()
     with tqdm(total=steps, desc='wander', unit='step', file=sys.stdout, disable=not tty) as bar:
@@ -110,6 +111,8 @@ def run_one(args: argparse.Namespace, out, seed: int) -> int:
                      'seed': seed, 'tasks': []}
     try:
         say(f'GINKO is up on ROS_DOMAIN_ID={session.domain}')
+        if session.cpus_line():
+            say('  ' + session.cpus_line())
         with GinkoCommander(domain_id=session.domain) as commander:
             if args.steps:
                 say(f'wandering {args.steps} steps (seed {seed}) while learning ...')

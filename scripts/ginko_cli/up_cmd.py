@@ -22,6 +22,8 @@ def run(args: argparse.Namespace) -> int:
         scope = 'all interfaces' if not s.localhost_only else 'localhost only'
         say(f'GINKO is up on ROS_DOMAIN_ID={s.domain} ({scope}); run folder {s.out}')
         say('  nodes: ' + ', '.join(f'{n.name} (pid {n.process.pid})' for n in s.nodes))
+        if s.cpus_line():
+            say('  ' + s.cpus_line())
         say(cli_lines(s.domain))
         say('Ctrl-C (or SIGTERM) stops everything.')
 

@@ -2,12 +2,14 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from ginko_commander.session import LOCKSTEP_NODES, lockstep_cpus
 from ginko_sim.physics import Simulator
 from ginko_sim.world import load_world
 
@@ -44,6 +46,17 @@ def test_up_plans_and_navigates_around_both_obstacles_by_learning(ginko_up, ros_
     assert any('ros2 action send_goal' in line and '/ginko/navigate' in line
                for line in up.lines)
     assert any(f'scripts/ginko env --domain {up.domain}' in line for line in up.lines)
+    # `up` places its nodes as --cpu-affinity auto says for this machine, every thread too
+    placed = lockstep_cpus('auto', os.sched_getaffinity(0))
+    session = up.session()
+    assert session['cpu_affinity'] == 'auto'
+    for name, node in session['nodes'].items():
+        want = None if placed is None else sorted(placed[name not in LOCKSTEP_NODES])
+        assert node['cpus'] == want, name
+        threads = os.listdir(f'/proc/{node["pid"]}/task')
+        for thread in threads:
+            assert sorted(os.sched_getaffinity(int(thread))) == (
+                want or sorted(os.sched_getaffinity(0))), (name, thread)
     out = subprocess.run([sys.executable, str(CLIENT), str(up.domain)], env=ros_env,
                          capture_output=True, text=True, timeout=900)
     assert out.returncode == 0, out.stderr[-3000:]

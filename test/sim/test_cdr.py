@@ -124,3 +124,59 @@ def test_truncated_and_non_utf8_messages_say_why():
     bad[bad.index(b'move_up')] = 0xff
     with pytest.raises(CdrError, match='UTF-8'):
         decode_command(bytes(bad))
+
+
+@settings(max_examples=200, deadline=None)
+@given(frame=TEXT, action=TEXT, source=TEXT, message=TEXT, success=st.booleans(),
+       numbers=st.lists(st.tuples(st.integers(0, 2**64 - 1), st.integers(0, 2**32 - 1),
+                                  st.integers(0, 2**64 - 1), NANOSECONDS),
+                        min_size=2, max_size=4))
+def test_known_layouts_decode_their_new_numbers(frame, action, source, message, success,
+                                                numbers):
+    """The second message of a layout is decoded from the remembered layout: same answer."""
+    for step, episode, command_id, ns in numbers:
+        sec, nanosec = divmod(ns, 1_000_000_000)
+        executed = ExecutedAction(step=step, episode=episode, action=action, source=source,
+                                  command_id=command_id, success=success, message=message)
+        executed.header.frame_id = frame
+        executed.header.stamp.sec, executed.header.stamp.nanosec = sec, nanosec
+        assert decode_executed(serialize_message(executed)) == ExecutedFields(
+            sec, nanosec, frame, step, episode, action, command_id, source, success, message)
+        raw = CommandEncoder(source, frame).encode(action=action, command_id=command_id,
+                                                   sec=sec, nanosec=nanosec)
+        assert decode_command(raw) == CommandFields(sec, nanosec, frame, action, command_id,
+                                                    source)
+
+
+def test_a_layout_of_the_same_length_with_other_strings_is_not_taken_for_a_known_one():
+    encoder = CommandEncoder('explorer')
+    for action in ('move_up', 'move_dn', 'move_up'):
+        for sender in (encoder, CommandEncoder('explorex')):
+            fields = decode_command(sender.encode(action=action, command_id=7, sec=1, nanosec=2))
+            assert (fields.action, fields.source) == (action, sender._source)
+    executed = ExecutedActionEncoder('world')
+    for message in ('blocked', 'unknown', 'blocked'):
+        raw = executed.encode(step=3, episode=1, action='move_up', command_id=9,
+                              source='explorer', success=False, message=message,
+                              nanoseconds=5)
+        assert decode_executed(raw).message == message
+        assert decode_executed(raw.replace(b'explorer', b'explorex')).source == 'explorex'
+    bad = bytearray(encoder.encode(action='move_up', command_id=7, sec=1, nanosec=2))
+    bad[bad.index(b'move_up')] = 0xff  # a known layout's length, a string that is no UTF-8
+    with pytest.raises(CdrError, match='UTF-8'):
+        decode_command(bytes(bad))
+
+
+def test_received_payloads_with_trailing_alignment_decode_from_their_layout():
+    """Fast DDS hands a reader the payload padded to 4 bytes (the header's options say so)."""
+    raw = ExecutedActionEncoder('world').encode(step=3, episode=1, action='move_up',
+                                                command_id=9, source='explorer', success=True,
+                                                message='', nanoseconds=5)
+    pad = -len(raw) % 4 or 4
+    padded = raw[:3] + bytes([pad]) + raw[4:] + b'\x00' * pad
+    for step in (3, 4):
+        again = bytearray(padded)
+        again[28:36] = step.to_bytes(8, 'little')
+        fields = decode_executed(bytes(again))
+        assert (fields.step, fields.episode, fields.command_id, fields.source) == (
+            step, 1, 9, 'explorer')
