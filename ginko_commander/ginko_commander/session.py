@@ -42,7 +42,7 @@ def lockstep_cpus(mode: str, allowed: set[int] | frozenset[int]
     followers of the streams (learner, recorder, monitor, planner) wake on every message the
     pair publishes; where they share the pair's cores they delay its wake-ups, which is what
     most of a step's time is on a machine with few cores (``bench/graph_rate.py``: on 2 cores
-    the wander went from ~1,800 to ~2,100 steps/s with the pair on one core and the rest on
+    the wander went from ~1,850 to ~2,150 steps/s with the pair on one core and the rest on
     the other). ``mode``: 'off' (the OS decides), 'lockstep' (the pair on the lowest allowed
     core, the others on the rest; needs two allowed cores) or 'auto' ('lockstep' on machines
     with 2 to ``AUTO_MOST_CPUS`` allowed cores: with more, the followers have cores of their
