@@ -159,18 +159,18 @@ class CdrError(ValueError):
     """Bytes that are not a CDR message of the expected type."""
 
 
-_UNPACK = {e: {fmt: struct.Struct(e + fmt).unpack_from for fmt in ('I', 'Q', 'iI', 'B')}
+_UNPACK = {e: {fmt: struct.Struct(e + fmt).unpack_from for fmt in ('I', 'Q', 'iI')}
            for e in '<>'}
 
 
 class _Reader:
     """Reads CDR fields in order, checking every length against the data.
 
-    Straight-line code on precompiled structs: the simulator decodes every command and the
-    explorer every answer on the lock-step path, where a step is ~0.5 ms in all.
+    The full decoder, on precompiled structs; on the lock-step path (a step is ~0.5 ms in all)
+    a message of a layout seen before skips it (``decode_command``, ``decode_executed``).
     """
 
-    __slots__ = ('data', 'pos', 'what', 'size', '_u32', '_u64', '_stamp', '_u8')
+    __slots__ = ('data', 'pos', 'what', 'size', '_u32', '_u64', '_stamp')
 
     def __init__(self, data: bytes, what: str) -> None:
         if len(data) < 4 or data[0] != 0 or data[1] not in (0, 1):
@@ -180,8 +180,7 @@ class _Reader:
         self.what = what
         self.size = len(data)
         unpack = _UNPACK['<' if data[1] == 1 else '>']
-        self._u32, self._u64, self._stamp, self._u8 = (unpack['I'], unpack['Q'], unpack['iI'],
-                                                        unpack['B'])
+        self._u32, self._u64, self._stamp = unpack['I'], unpack['Q'], unpack['iI']
 
     def _at(self, align: int, size: int) -> int:
         """The offset of the next field of ``size`` bytes aligned to ``align``; moves past it."""
