@@ -30,6 +30,10 @@ RESTART_EPISODES = 1_000_000  # a simulator restarted k times numbers its episod
 CPU_AFFINITY = ('off', 'lockstep', 'auto')
 # The lock-step pair: the simulator and the process that drives it one round trip a step.
 LOCKSTEP_NODES = frozenset({'ginko_sim', 'ginko_explorer'})
+# Left on every core: the planner follows no stream during a wander and answers bursts of
+# requests (/ginko/plan, navigation), which on the followers' core alone lost first answers to
+# 50 clients at once (test_load: a response the server could not match to its client in time).
+UNPLACED_NODES = frozenset({'ginko_planner'})
 AUTO_MOST_CPUS = 3  # 'auto' places the pair on machines with at most this many cores
 
 
@@ -46,7 +50,8 @@ def lockstep_cpus(mode: str, allowed: set[int] | frozenset[int]
     the other). ``mode``: 'off' (the OS decides), 'lockstep' (the pair on the lowest allowed
     core, the others on the rest; needs two allowed cores) or 'auto' ('lockstep' on machines
     with 2 to ``AUTO_MOST_CPUS`` allowed cores: with more, the followers have cores of their
-    own). ``allowed``: the cores this process may use (``os.sched_getaffinity(0)``).
+    own). ``allowed``: the cores this process may use (``os.sched_getaffinity(0)``). The
+    planner (``UNPLACED_NODES``) is left on all of them.
     """
     if mode not in CPU_AFFINITY:
         raise SessionError(f'cpu_affinity must be one of {", ".join(CPU_AFFINITY)}, '
@@ -201,7 +206,7 @@ class GinkoSession:
 
     def cpus_for(self, name: str) -> Optional[frozenset[int]]:
         """The cores a process of node ``name`` runs on; None: wherever the OS puts it."""
-        if self.cpus is None:
+        if self.cpus is None or name in UNPLACED_NODES:
             return None
         return self.cpus[0] if name in LOCKSTEP_NODES else self.cpus[1]
 
@@ -210,8 +215,9 @@ class GinkoSession:
         if self.cpus is None:
             return None
         pair, others = (','.join(map(str, sorted(c))) for c in self.cpus)
-        return (f'cores: the simulator and the explorer on {pair}, the other nodes on '
-                f'{others} (--cpu-affinity {self.cpu_affinity}; off lets the OS decide)')
+        return (f'cores: the simulator and the explorer on {pair}, the learner, monitor and '
+                f'recorder on {others}, the planner on any (--cpu-affinity '
+                f'{self.cpu_affinity}; off lets the OS decide)')
 
     def preexec_fn(self, name: str):
         """For ``subprocess.Popen(preexec_fn=...)`` of a process started beside the session

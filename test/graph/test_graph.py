@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from ginko_commander.session import LOCKSTEP_NODES, lockstep_cpus
+from ginko_commander.session import LOCKSTEP_NODES, UNPLACED_NODES, lockstep_cpus
 from ginko_sim.physics import Simulator
 from ginko_sim.world import load_world
 
@@ -51,7 +51,8 @@ def test_up_plans_and_navigates_around_both_obstacles_by_learning(ginko_up, ros_
     session = up.session()
     assert session['cpu_affinity'] == 'auto'
     for name, node in session['nodes'].items():
-        want = None if placed is None else sorted(placed[name not in LOCKSTEP_NODES])
+        want = None if placed is None or name in UNPLACED_NODES else sorted(
+            placed[name not in LOCKSTEP_NODES])
         assert node['cpus'] == want, name
         threads = os.listdir(f'/proc/{node["pid"]}/task')
         for thread in threads:

@@ -45,6 +45,7 @@ def test_a_process_started_beside_a_placed_session_runs_on_its_cores(tmp_path):
     pair, rest = session.cpus
     assert session.cpus_for('ginko_sim') == session.cpus_for('ginko_explorer') == pair
     assert session.cpus_for('ginko_learner') == session.cpus_for('ginko_recorder') == rest
+    assert session.cpus_for('ginko_planner') is None  # it answers bursts: every core
     assert LOCKSTEP_NODES == {'ginko_sim', 'ginko_explorer'}
     assert 'the simulator and the explorer on' in session.cpus_line()
     show = [sys.executable, '-c', 'import os; print(sorted(os.sched_getaffinity(0)))']
