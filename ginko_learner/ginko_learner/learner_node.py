@@ -34,7 +34,7 @@ from ginko_learner.relearn import (CdrError, ConfigurationFields, ExecutedAction
                                    decode_configuration, decode_executed_action)
 from ginko_learner.replay import (apply_relearn, check_relearn, memory_from_parameters,
                                   replay_journal)
-from ginko_learner.streams import take_queued
+from ginko_learner.streams import UndecodableLog, take_queued
 
 #: s the spin loop pauses between wake-ups, so stream messages are taken in batches: 10 ms (up
 #: to ~40 messages at the graph's rate) took 0.7 s less CPU per 20,000-step wander than 2 ms;
@@ -130,7 +130,7 @@ class LearnerNode(Node):
                                      self._on_configuration_batch, STREAM_QOS, raw=True),
             self.create_subscription(ExecutedAction, '/ginko/executed_action',
                                      self._on_executed_batch, STREAM_QOS, raw=True)]
-        self._undecodable: dict[str, int] = {}
+        self._undecodable = UndecodableLog(self.get_logger(), CdrError)
         self._model_pub = self.create_publisher(ModelMsg, '/ginko/model', LATCHED_QOS)
         self._marker_pub = self.create_publisher(MarkerArray, '/ginko/region_markers',
                                                  LATCHED_QOS)
@@ -180,27 +180,12 @@ class LearnerNode(Node):
                      (self._streams[1], self._on_raw_executed)))
 
     def _on_raw_configuration(self, data: bytes) -> None:
-        self._decoded(data, decode_configuration, '/ginko/configuration', self._on_configuration)
+        self._undecodable.handle(data, decode_configuration, '/ginko/configuration',
+                                 self._on_configuration)
 
     def _on_raw_executed(self, data: bytes) -> None:
-        self._decoded(data, decode_executed_action, '/ginko/executed_action', self._on_executed)
-
-    def _decoded(self, data: bytes, decode, topic: str, handle) -> None:
-        """``handle(decode(data))``; bytes that are no such message are counted and logged."""
-        try:
-            msg = decode(data)
-        except CdrError as err:
-            self._not_decoded(topic, err)
-            return
-        handle(msg)
-
-    def _not_decoded(self, topic: str, err: CdrError) -> None:
-        count = self._undecodable[topic] = self._undecodable.get(topic, 0) + 1
-        message = f'ignored {count} undecodable messages on {topic}; the last: {err}'
-        if count == 1:  # the first of each topic always; then at most one line in 5 s
-            self.get_logger().warning(message)
-        else:
-            self.get_logger().warning(message, throttle_duration_sec=5.0)
+        self._undecodable.handle(data, decode_executed_action, '/ginko/executed_action',
+                                 self._on_executed)
 
     def _on_configuration(self, msg: Configuration | ConfigurationFields) -> None:
         if list(msg.names) != self._sensor_names:

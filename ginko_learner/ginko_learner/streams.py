@@ -28,3 +28,35 @@ def take_queued(streams: Sequence[tuple[Any, Callable[[Any], None]]],
         if not taken:
             break
     return handled
+
+
+class UndecodableLog:
+    """Decodes raw stream messages; bytes that are no such message are counted and logged.
+
+    A follower of a stream never stops for bad bytes: it logs the first of each topic, then
+    at most one line in 5 s with the count so far, and goes on with the next message. The
+    learner, the monitor and the explorer share this. ``logger``: a node's logger (rclpy's
+    ``warning(message, throttle_duration_sec=...)``); ``errors``: what the decoders raise for
+    bytes that are no such message (the codecs' ``CdrError``).
+    """
+
+    def __init__(self, logger: Any, errors: type[Exception] | tuple[type[Exception], ...]
+                 ) -> None:
+        self._logger = logger
+        self._errors = errors
+        self.counts: dict[str, int] = {}
+
+    def handle(self, data: bytes, decode: Callable[[bytes], Any], topic: str,
+               handle: Callable[[Any], None]) -> None:
+        """``handle(decode(data))``, or count and log ``data`` when it is no message."""
+        try:
+            msg = decode(data)
+        except self._errors as err:
+            count = self.counts[topic] = self.counts.get(topic, 0) + 1
+            message = f'ignored {count} undecodable messages on {topic}; the last: {err}'
+            if count == 1:
+                self._logger.warning(message)
+            else:
+                self._logger.warning(message, throttle_duration_sec=5.0)
+            return
+        handle(msg)

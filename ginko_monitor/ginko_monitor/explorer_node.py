@@ -21,6 +21,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
+from ginko_learner.streams import UndecodableLog
 from ginko_monitor.explorer import Wanderer
 from ginko_sim.cdr import CdrError, CommandEncoder, ExecutedFields, decode_executed
 
@@ -66,6 +67,7 @@ class ExplorerNode(Node):
         self.create_subscription(ExecutedAction, '/ginko/executed_action', self._on_raw_executed,
                                  STREAM_QOS, raw=True)
         self.commands = CommandEncoder('explorer')
+        self._undecodable = UndecodableLog(self.get_logger(), CdrError)
         self._world = self.create_client(GetWorld, '/ginko/sim/get_world')
         self._answered: int | None = None
         self.rejected = 0
@@ -79,13 +81,8 @@ class ExplorerNode(Node):
                 and self._sim_step - self._learner_step > max_ahead)
 
     def _on_raw_executed(self, data: bytes) -> None:
-        try:
-            msg = decode_executed(data)
-        except CdrError as err:
-            self.get_logger().warning(f'undecodable answer ignored: {err}',
-                                      throttle_duration_sec=5.0)
-            return
-        self._on_executed(msg)
+        self._undecodable.handle(data, decode_executed, '/ginko/executed_action',
+                                 self._on_executed)
 
     def _on_executed(self, msg: ExecutedFields) -> None:
         if msg.source == 'explorer' and msg.command_id > (self._answered or 0):  # not a resend's

@@ -27,7 +27,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from ginko_learner.box import Box
 from ginko_learner.errors import GinkoError
 from ginko_learner.relearn import CdrError, ConfigurationFields, decode_configuration
-from ginko_learner.streams import take_queued
+from ginko_learner.streams import UndecodableLog, take_queued
 from ginko_monitor.monitors import MonitorEvent as Event
 from ginko_monitor.monitors import SimpleMonitor
 
@@ -88,6 +88,7 @@ class MonitorNode(Node):
         # Raw: while no plan is monitored (a wander) a configuration is taken and dropped
         # without being decoded at all; rclpy's conversion to a Python message was most of the
         # monitor's cost per step.
+        self._undecodable = UndecodableLog(self.get_logger(), CdrError)
         self._configurations = self.create_subscription(
             Configuration, '/ginko/configuration', self._on_configuration_batch, STREAM_QOS,
             raw=True)
@@ -130,13 +131,8 @@ class MonitorNode(Node):
     def _on_raw_configuration(self, data: bytes) -> None:
         if self._plan is None or self._goal is None:
             return
-        try:
-            msg = decode_configuration(data)
-        except CdrError as err:
-            self.get_logger().warning(f'undecodable configuration ignored: {err}',
-                                      throttle_duration_sec=5.0)
-            return
-        self._on_configuration(msg)
+        self._undecodable.handle(data, decode_configuration, '/ginko/configuration',
+                                 self._on_configuration)
 
     def _on_configuration(self, msg: Configuration | ConfigurationFields) -> None:
         if self._plan is None or self._goal is None:

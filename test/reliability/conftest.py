@@ -52,6 +52,21 @@ def alive(pid: int) -> bool:
     return True
 
 
+def planner_survived(up, pid: int) -> None:
+    """After a load on /ginko/plan: the planner is the process it was (``pid``, alive), no node
+    was restarted, the planner logged no traceback and no lost response, and `up` stops with
+    exit code 0."""
+    session = up.session()
+    planner = session['nodes']['ginko_planner']
+    assert planner['pid'] == pid and planner['restarts'] == 0, session['events']
+    assert alive(pid)
+    for name, node in session['nodes'].items():
+        assert node['restarts'] == 0, (name, session['events'])
+    log = (up.out / 'logs' / 'ginko_planner.log').read_text(errors='replace')
+    assert 'Traceback' not in log and 'failed to send response' not in log, log[-3000:]
+    assert up.stop() == 0
+
+
 @pytest.fixture(scope='session')
 def bag_kit() -> SimpleNamespace:
     """test/relearn/conftest.py's stream and bag helpers (wander_events, record, write_bag,
@@ -75,5 +90,6 @@ def bag_kit() -> SimpleNamespace:
 
 @pytest.fixture(scope='session')
 def kit() -> ModuleType:
-    """This module's helpers (node_pid, rss_kib, environ_of, alive) for the test modules."""
+    """This module's helpers (node_pid, rss_kib, environ_of, alive, planner_survived) for the
+    test modules."""
     return sys.modules[__name__]

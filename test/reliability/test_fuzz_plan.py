@@ -63,12 +63,4 @@ def test_fuzzed_plan_requests_are_all_answered_and_the_planner_survives(ginko_up
     assert sum(n for k, n in kinds.items() if k.startswith('bad/')) > REQUESTS // 2, kinds
 
     assert rss_end - rss_warm < MAX_GROWTH_KIB, (rss_warm, rss_end)
-    session = up.session()
-    planner = session['nodes']['ginko_planner']
-    assert planner['pid'] == pid and planner['restarts'] == 0, session['events']
-    assert kit.alive(pid)
-    for name, node in session['nodes'].items():
-        assert node['restarts'] == 0, (name, session['events'])
-    log = (up.out / 'logs' / 'ginko_planner.log').read_text(errors='replace')
-    assert 'Traceback' not in log, log[-3000:]
-    assert up.stop() == 0
+    kit.planner_survived(up, pid)

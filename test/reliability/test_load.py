@@ -46,10 +46,4 @@ def test_fifty_concurrent_clients_are_all_answered(ginko_up, ros_env, kit):
     for i, client in result['per_client'].items():
         assert client['success'] == REQUESTS, (i, client)
 
-    session = up.session()
-    planner = session['nodes']['ginko_planner']
-    assert planner['pid'] == pid and planner['restarts'] == 0, session['events']
-    assert kit.alive(pid)
-    log = (up.out / 'logs' / 'ginko_planner.log').read_text(errors='replace')
-    assert 'Traceback' not in log and 'failed to send response' not in log, log[-3000:]
-    assert up.stop() == 0
+    kit.planner_survived(up, pid)
