@@ -227,7 +227,7 @@ def main() -> None:
         unplaced = graph(args.steps, args.seed, args.domain, not args.no_record, 'off')
         rows += [(f'  the same, pair on core {pair}, followers on {rest} (as the graph)',
                   pp_placed),
-                 (f'{nodes}: pair on core {pair}, the rest on {rest} '
+                 (f'{nodes}: pair on core {pair}, followers on {rest} '
                   f'(--cpu-affinity {args.cpu_affinity})', g['steps_per_s']),
                  ('  the same graph placed by the OS (--cpu-affinity off)',
                   unplaced['steps_per_s'])]

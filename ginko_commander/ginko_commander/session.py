@@ -39,16 +39,16 @@ AUTO_MOST_CPUS = 3  # 'auto' places the pair on machines with at most this many 
 
 def lockstep_cpus(mode: str, allowed: set[int] | frozenset[int]
                   ) -> Optional[tuple[frozenset[int], frozenset[int]]]:
-    """(cores of the lock-step pair, cores of every other node), or None: leave it to the OS.
+    """(cores of the lock-step pair, cores of the followers), or None: leave it to the OS.
 
     A lock-step step is serial: the explorer waits for the simulator and the simulator for the
     explorer, so the pair never needs two cores at once, and sharing one costs it nothing. The
-    followers of the streams (learner, recorder, monitor, planner) wake on every message the
+    followers of the streams (learner, recorder, monitor) wake on every message the
     pair publishes; where they share the pair's cores they delay its wake-ups, which is what
     most of a step's time is on a machine with few cores (``bench/graph_rate.py``: on 2 cores
-    the wander went from ~1,850 to ~2,150 steps/s with the pair on one core and the rest on
-    the other). ``mode``: 'off' (the OS decides), 'lockstep' (the pair on the lowest allowed
-    core, the others on the rest; needs two allowed cores) or 'auto' ('lockstep' on machines
+    the wander went from ~1,850 to ~2,150 steps/s with the pair on one core and the followers
+    on the other). ``mode``: 'off' (the OS decides), 'lockstep' (the pair on the lowest allowed
+    core, the followers on the rest; needs two allowed cores) or 'auto' ('lockstep' on machines
     with 2 to ``AUTO_MOST_CPUS`` allowed cores: with more, the followers have cores of their
     own). ``allowed``: the cores this process may use (``os.sched_getaffinity(0)``). The
     planner (``UNPLACED_NODES``) is left on all of them.
