@@ -7,6 +7,9 @@
   <maintainer email="ginko@example.com">GINKO developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- the compiled OQB search (src/oqb_native.c); without it the planner runs it in Python -->
+  <build_depend>python3-dev</build_depend>
+
   <exec_depend>ginko_msgs</exec_depend>
   <exec_depend>ginko_learner</exec_depend>
   <exec_depend>ginko_monitor</exec_depend>

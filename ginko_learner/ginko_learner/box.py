@@ -30,8 +30,14 @@ class Box:
     upper: tuple[float, ...]
 
     def __post_init__(self) -> None:
-        lower = tuple(float(v) for v in self.lower)
-        upper = tuple(float(v) for v in self.upper)
+        lower = tuple(map(float, self.lower))
+        upper = tuple(map(float, self.upper))
+        object.__setattr__(self, 'lower', lower)
+        object.__setattr__(self, 'upper', upper)
+        if lower and len(lower) == len(upper) and all(
+                lo <= hi and lo != math.inf and hi != -math.inf
+                for lo, hi in zip(lower, upper)):
+            return  # valid (NaN fails lo <= hi): boxes are made in every plan and fit
         if len(lower) != len(upper):
             raise InvalidBoxError(
                 f'box bounds have different lengths: {len(lower)} lower, {len(upper)} upper')
@@ -44,8 +50,6 @@ class Box:
                 raise InvalidBoxError(f'box bound {i} has lower > upper: [{lo}, {hi}]')
             if lo == math.inf or hi == -math.inf:
                 raise InvalidBoxError(f'box bound {i} is empty at infinity: [{lo}, {hi}]')
-        object.__setattr__(self, 'lower', lower)
-        object.__setattr__(self, 'upper', upper)
 
     @classmethod
     def everything(cls, dim: int) -> Box:

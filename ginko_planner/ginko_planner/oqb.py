@@ -49,6 +49,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import operator
 import warnings
 from dataclasses import dataclass
 from typing import Literal, Mapping, Sequence
@@ -60,6 +61,14 @@ from ginko_learner.errors import DimensionMismatchError, InvalidBoxError, Invali
 from ginko_learner.regions import Behaviour, CharacteristicRegion, Model
 from ginko_planner.errors import (
     EmptyModelError, InvalidGoalError, InvalidModelError, InvalidStartError, NoPlanError)
+
+try:  # the compiled regression (src/oqb_native.c), built by setup.py where a C compiler is
+    from ginko_planner import _oqb_native
+except ImportError:  # pragma: no cover - built without one: the same search in Python
+    _oqb_native = None
+COMPILED_SEARCH: bool = _oqb_native is not None
+"""Whether the compiled twin of the breadth-first search is built (``_native_search``): plans
+are the same either way, about ten times faster with it."""
 
 Cost = Literal['steps', 'expected_steps']
 COSTS: tuple[str, ...] = ('steps', 'expected_steps')
@@ -81,6 +90,7 @@ _CHUNK = 1 << 21  # most (subgoal, region, bound) triples compared at once
 _DIVE = 8  # most subgoals of equal promise expanded together in the A* search
 _GOAL_TREES = 64  # regressions from recent goals kept per PlanningModel
 _SWEEP_MEMO = 200_000  # swept OQBs remembered per PlanningModel (pure, so safe to reuse)
+_PAIRWISE_MOST = 4096  # most new subgoals of a level compared pairwise (``undominated``)
 
 
 @dataclass(frozen=True)
@@ -702,9 +712,15 @@ class PlanningModel:
         self.moving = np.any(self.behaviour != 0, axis=1)
         self.diagonal = np.count_nonzero(self.behaviour, axis=1) > 1
         self.classes = self._classes()
+        # per class, its regions and their signed bounds, in row order (ref_regions)
+        self._class_members = tuple(
+            ([self.regions[i] for i in c.rows.tolist()], np.ascontiguousarray(self.bounds[c.rows]))
+            for c in self.classes)
         # per reference (rows, then classes): behaviour and mean change per step
         self.ref_behaviour = np.concatenate(
             [self.behaviour] + [np.array([c.behaviour], dtype=np.int8) for c in self.classes])
+        self.ref_behaviours: list[Behaviour] = [
+            tuple(row) for row in self.ref_behaviour.tolist()]
         self.ref_mean = np.concatenate(
             [self.mean] + [self._class_mean(c)[None] for c in self.classes])
         # |mean change per step| along the sensors a reference changes; 0 where unknown
@@ -721,6 +737,7 @@ class PlanningModel:
         self._trees: dict[tuple[tuple[float, ...], tuple[float, ...], str], _GoalTree] = {}
         self._optimistic: dict[tuple[object, ...], PlanningModel] = {}
         self._siblings: dict[float, PlanningModel] = {clearance: self}  # shared by siblings
+        self._native: tuple[np.ndarray, ...] | None = None
 
     def with_clearance(self, clearance: float) -> PlanningModel:
         """This model with another clearance (built once and kept; itself if the same)."""
@@ -747,7 +764,12 @@ class PlanningModel:
             nominal = nominal_behaviours(self.model)
         if margin is None:
             margin = step_length(self.model, nominal)
-        key = (tuple(sorted((a, tuple(b)) for a, b in nominal.items())), float(margin))
+        return self._optimistic_reading(_nominal_key(nominal), nominal, float(margin))
+
+    def _optimistic_reading(self, nominal_key: tuple[object, ...],
+                            nominal: Mapping[str, Behaviour], margin: float) -> PlanningModel:
+        """``optimistic`` with the key of ``nominal`` made once for several margins."""
+        key = (nominal_key, margin)
         found = self._optimistic.get(key)
         if found is None:
             if len(self._optimistic) >= 16:
@@ -789,15 +811,28 @@ class PlanningModel:
 
     def ref_region(self, ref: int, oqb: Box) -> CharacteristicRegion:
         """The region a reference stands for: the row's, or a class's first meeting the OQB."""
-        if ref < len(self.regions):
-            return self.regions[ref]
-        cls = self.classes[ref - len(self.regions)]
-        for i in cls.rows.tolist():
-            box = self.regions[i].box
-            if all(a <= d and c <= b for a, b, c, d in
-                   zip(box.lower, box.upper, oqb.lower, oqb.upper)):
-                return self.regions[i]
-        return self.regions[int(cls.rows[0])]
+        return self.ref_regions([ref], _signed(oqb)[None])[0]
+
+    def ref_regions(self, refs: Sequence[int], oqbs: np.ndarray) -> list[CharacteristicRegion]:
+        """``ref_region`` of several references and their OQBs (signed bounds, one row each)."""
+        base = len(self.regions)
+        dim = self.dim
+        out = []
+        for ref, oqb in zip(refs, oqbs.tolist()):
+            if ref < base:
+                out.append(self.regions[ref])
+                continue
+            # a region meets the OQB (closed boxes: touching counts) when its signed bounds
+            # lie at or below the OQB's reach; the first such, or the class's first region
+            reach = [-v for v in oqb[dim:]] + [-v for v in oqb[:dim]]
+            regions, signed = self._class_members[ref - base]
+            if _oqb_native is not None:
+                first = _oqb_native.first_below(signed, np.array(reach))
+            else:
+                first = next((i for i, row in enumerate(signed.tolist())
+                              if all(map(operator.le, row, reach))), -1)
+            out.append(regions[max(first, 0)])
+        return out
 
     def too_narrow(self, subgoals: np.ndarray, refs: np.ndarray) -> np.ndarray:
         """Which subgoals are narrower, along a sensor the reference changes, than its mean step.
@@ -810,6 +845,29 @@ class PlanningModel:
         dim = self.dim
         width = -subgoals[:, dim:] - subgoals[:, :dim]
         return (width < self._ref_step[refs]).any(axis=1)
+
+    def native_layout(self) -> tuple[np.ndarray, ...]:
+        """The arrays ``_oqb_native.search_goal_tree`` reads for swept OQBs, built once.
+
+        Region rows backprojected one by one (bounds, penalty, reference), the behaviour
+        classes (axis, sign, reference, first record, records), their records' first four
+        fields as four columns, and every reference's mean step (``too_narrow``).
+        """
+        if self._native is None:
+            rows, bounds, penalty = self._region_rows('sweep')
+            base = len(self.regions)
+            meta, records = [], []
+            for c, cls in enumerate(self.classes):
+                meta.append((cls.axis, cls.sign, base + c, len(records), len(cls.records)))
+                records.extend(r[:4] for r in cls.records)
+            self._native = (
+                np.ascontiguousarray(bounds, dtype=np.float64),
+                np.ascontiguousarray(penalty, dtype=np.float64),
+                np.ascontiguousarray(rows, dtype=np.int64),
+                np.array(meta, dtype=np.int64).reshape(-1, 5),
+                np.ascontiguousarray(np.array(records, dtype=np.float64).reshape(-1, 4).T),
+                np.ascontiguousarray(self._ref_step, dtype=np.float64))
+        return self._native
 
     def _region_rows(self, mode: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Rows backprojected one region at a time in ``mode``, with their bounds and penalty."""
@@ -889,6 +947,10 @@ class PlanningModel:
         return si, ref, oqb
 
 
+def _nominal_key(nominal: Mapping[str, Behaviour]) -> tuple[object, ...]:
+    return tuple(sorted((a, tuple(b)) for a, b in nominal.items()))
+
+
 def _as_planning_model(model: Model | PlanningModel) -> PlanningModel:
     return model if isinstance(model, PlanningModel) else PlanningModel(model)
 
@@ -902,7 +964,7 @@ def _check_start(start: Sequence[float], dim: int) -> np.ndarray:
     if s.size != dim:
         raise DimensionMismatchError(
             f'start configuration has {s.size} values but the model has {dim} sensors')
-    if not np.all(np.isfinite(s)):
+    if not all(map(math.isfinite, s.tolist())):
         raise InvalidStartError(f'start configuration {tuple(s.tolist())} has NaN or infinite '
                                 'values; expected finite sensor readings')
     return s
@@ -958,6 +1020,15 @@ def _step_cost(est: np.ndarray) -> np.ndarray:
 class _Subgoals:
     """Growing arrays of the subgoal regions generated so far (signed bounds): a search tree."""
 
+    @classmethod
+    def of(cls, bounds: np.ndarray, parent: np.ndarray, ref: np.ndarray) -> _Subgoals:
+        """A finished tree from its arrays (the compiled search's; costs are not kept)."""
+        nodes = cls.__new__(cls)
+        nodes.bounds, nodes.parent, nodes.ref = bounds, parent, ref
+        nodes.cost = np.empty(0)
+        nodes.n = len(parent)
+        return nodes
+
     def __init__(self, goal: Box) -> None:
         self.bounds = np.empty((256, 2 * goal.dim))
         self.cost = np.empty(256)
@@ -1002,7 +1073,7 @@ class _Subgoals:
             inside &= self.cost[None, :n] <= cost[part, None] + _EPS
             keep[part] = ~inside.any(axis=1)
         idx = keep.nonzero()[0]
-        if 1 < idx.size <= 4096:
+        if 1 < idx.size <= _PAIRWISE_MOST:
             b = bounds[idx]
             c = cost[idx]
             ins = _le_all(b[None, :], b[:, None])  # [i, j]: i lies inside j
@@ -1011,7 +1082,7 @@ class _Subgoals:
             dominates = ins & (c[None, :] <= c[:, None] + _EPS) & (
                 ~ins.T | earlier | (c[None, :] < c[:, None] - _EPS))
             keep[idx[dominates.any(axis=1)]] = False
-        elif idx.size > 4096:  # rare: drop exact duplicates only, to bound memory
+        elif idx.size > _PAIRWISE_MOST:  # rare: drop exact duplicates only, to bound memory
             _, first = np.unique(bounds[idx], axis=0, return_index=True)
             drop = np.ones(idx.size, dtype=bool)
             drop[first] = False
@@ -1104,9 +1175,14 @@ def plan(model: Model | PlanningModel, start: Sequence[float], goal: Box, *,
             not math.isfinite(clearance) or clearance < 0:
         raise InvalidParameterError(f'clearance must be a finite number >= 0, got {clearance!r}')
     pm = pm.with_clearance(clearance)
+    _check_goal(goal, pm.dim)
+    s = _check_start(start, pm.dim)
+    start_t = tuple(s.tolist())
+    if goal.contains(start_t):
+        return Plan((), 0, 'start already in the goal', cost, oqb, start_t, goal,
+                    clearance=pm.clearance)
     try:
-        return dataclasses.replace(_plan_on(pm, start, goal, max_depth, cost, max_nodes, oqb),
-                                   clearance=pm.clearance)
+        return _plan_on(pm, s, start_t, goal, max_depth, cost, max_nodes, oqb)
     except NoPlanError as err:
         if not optimistic:
             raise
@@ -1117,11 +1193,12 @@ def plan(model: Model | PlanningModel, start: Sequence[float], goal: Box, *,
         margin = step_length(pm.model, nominal)
     expanded = first.nodes_expanded
     last: NoPlanError = first
+    nominal_key = _nominal_key(nominal)
     for factor in OPTIMISM:
         trust = float(margin) * factor
         try:
-            found = _plan_on(pm.optimistic(nominal, trust), start, goal, max_depth, cost,
-                             max_nodes, oqb)
+            found = _plan_on(pm._optimistic_reading(nominal_key, nominal, trust), s, start_t,
+                             goal, max_depth, cost, max_nodes, oqb)
         except NoPlanError as err:
             expanded += err.nodes_expanded
             last = err
@@ -1138,15 +1215,9 @@ def plan(model: Model | PlanningModel, start: Sequence[float], goal: Box, *,
                       f'{last.reason}', nodes_expanded=expanded)
 
 
-def _plan_on(pm: PlanningModel, start: Sequence[float], goal: Box, max_depth: int, cost: str,
-             max_nodes: int, oqb: str) -> Plan:
-    """``plan`` on one PlanningModel, parameters already checked."""
-    _check_goal(goal, pm.dim)
-    s = _check_start(start, pm.dim)
-    start_t = tuple(float(v) for v in s)
-    if goal.contains(start_t):
-        return Plan((), 0, 'start already in the goal', cost, oqb, start_t, goal)
-
+def _plan_on(pm: PlanningModel, s: np.ndarray, start_t: tuple[float, ...], goal: Box,
+             max_depth: int, cost: str, max_nodes: int, oqb: str) -> Plan:
+    """``plan`` on one PlanningModel from a start outside the goal, all inputs checked."""
     if cost == 'steps' and pm.dim <= 2:
         best, nodes, expanded, limited = _search_goal_tree(pm, s, goal, max_depth, max_nodes,
                                                            oqb)
@@ -1167,7 +1238,7 @@ def _plan_on(pm: PlanningModel, start: Sequence[float], goal: Box, max_depth: in
             reason = (f'the start {start_t} lies in none of the OQBs of the {nodes.n - 1} '
                       f'subgoals reachable from the goal ({expanded} expanded)')
         raise NoPlanError(reason, nodes_expanded=expanded)
-    return _build_plan(pm, nodes, best[1:], s, goal, cost, oqb, expanded)
+    return _build_plan(pm, nodes, best[1:], s, start_t, goal, cost, oqb, expanded)
 
 
 _Found = tuple[float, int, int, np.ndarray]  # cost, parent node, reference, OQB (signed)
@@ -1216,7 +1287,11 @@ def _search_goal_tree(pm: PlanningModel, s: np.ndarray, goal: Box, max_depth: in
 
     Ties go to the first subgoal of that depth (by action name, then region, then the order of
     their parents); an OQB inside a subgoal of no greater depth is pruned (``undominated``).
+    Swept OQBs of two sensors are searched by the compiled twin of this search where it is
+    built (``_native_search``); every other case, and every machine without it, runs this one.
     """
+    if _oqb_native is not None and mode == 'sweep' and pm.dim == 2:
+        return _native_search(pm, s, goal, max_depth, max_nodes)
     key = (goal.lower, goal.upper, mode)
     tree = pm._trees.pop(key, None)
     if tree is None:
@@ -1255,6 +1330,40 @@ def _search_goal_tree(pm: PlanningModel, s: np.ndarray, goal: Box, max_depth: in
             return None, nodes, tree.expanded_before[depth], False
         depth += 1
     return None, nodes, tree.expanded_before[min(max_depth, len(tree.levels) - 1)], True
+
+
+_NATIVE_STATUS = ('found', 'exhausted', 'depth limit', 'node limit')
+_NATIVE_MOST = 2 ** 62  # limits beyond a C long mean "no limit" alike
+
+
+def _native_search(pm: PlanningModel, s: np.ndarray, goal: Box, max_depth: int, max_nodes: int
+                   ) -> tuple[_Found | None, _Subgoals, int, bool]:
+    """``_search_goal_tree`` for swept OQBs of two sensors, by ``_oqb_native`` (fresh each time).
+
+    The compiled search builds the levels as a fresh ``_GoalTree`` would and returns the same
+    result (``test/planner/test_native.py``); it is fast enough not to need the tree's reuse.
+    """
+    status, expanded, found, n, bounds, parent, ref = _oqb_native.search_goal_tree(
+        _signed(goal), np.ascontiguousarray(s, dtype=np.float64), *pm.native_layout(),
+        pm.clearance, min(int(max_depth), _NATIVE_MOST), min(int(max_nodes), _NATIVE_MOST),
+        _PAIRWISE_MOST)
+    nodes = _Subgoals.of(np.frombuffer(bounds).reshape(n, 4),
+                         np.frombuffer(parent, dtype=np.int64),
+                         np.frombuffer(ref, dtype=np.int64))
+    outcome = _NATIVE_STATUS[status]
+    if outcome == 'node limit':
+        raise NoPlanError(
+            f'node limit {max_nodes} reached after expanding {expanded} subgoals without '
+            'reaching the start', nodes_expanded=expanded)
+    if outcome == 'found':
+        depth = 1
+        node = int(nodes.parent[found])
+        while node > 0:
+            depth += 1
+            node = int(nodes.parent[node])
+        return ((float(depth), int(nodes.parent[found]), int(nodes.ref[found]),
+                 nodes.bounds[found]), nodes, expanded, False)
+    return None, nodes, expanded, outcome == 'depth limit'
 
 
 def _search_fewest_steps(pm: PlanningModel, s: np.ndarray, goal: Box, max_depth: int,
@@ -1392,29 +1501,36 @@ def _search_expected_steps(pm: PlanningModel, s: np.ndarray, goal: Box, max_dept
 
 
 def _build_plan(pm: PlanningModel, nodes: _Subgoals, found: tuple[int, int, np.ndarray],
-                s: np.ndarray, goal: Box, cost: str, oqb: str, expanded: int) -> Plan:
+                s: np.ndarray, start_t: tuple[float, ...], goal: Box, cost: str, oqb: str,
+                expanded: int) -> Plan:
     """Walk the chain of subgoals back to the goal and estimate each step's action steps."""
     dim = pm.dim
     parent, ref, first = found
     refs = [ref]
-    boxes = [_box(first, dim)]
+    chain = [first]
     node = parent
     while nodes.parent[node] >= 0:
         refs.append(int(nodes.ref[node]))
-        boxes.append(_box(nodes.bounds[node], dim))
+        chain.append(nodes.bounds[node])
         node = int(nodes.parent[node])
+    signed = np.array(chain)
+    boxes = [Box(tuple(lo), tuple(hi)) for lo, hi in
+             zip(signed[:, :dim].tolist(), (-signed[:, dim:]).tolist())]
     boxes.append(goal)
+    regions = pm.ref_regions(refs, signed)
+    means = pm.ref_mean[refs].tolist()
+    behaviours = pm.ref_behaviours
     steps = []
-    point = [float(v) for v in s]
+    point = s.tolist()
     for k, ref in enumerate(refs):
-        region = pm.ref_region(ref, boxes[k])
-        behaviour = tuple(int(b) for b in pm.ref_behaviour[ref])
-        est = _walk(point, behaviour, pm.ref_mean[ref].tolist(), boxes[k + 1])
+        behaviour = behaviours[ref]
+        est = _walk(point, behaviour, means[k], boxes[k + 1])
         steps.append(PlanStep(
-            action=region.action, oqb=boxes[k], expected_behaviour=behaviour,
-            next_region=boxes[k + 1], region_id=int(region.id), expected_steps=est))
+            action=regions[k].action, oqb=boxes[k], expected_behaviour=behaviour,
+            next_region=boxes[k + 1], region_id=int(regions[k].id), expected_steps=est))
     reason = f'{len(steps)}-step plan found after expanding {expanded} subgoals (cost {cost})'
-    return Plan(tuple(steps), expanded, reason, cost, oqb, tuple(float(v) for v in s), goal)
+    return Plan(tuple(steps), expanded, reason, cost, oqb, start_t, goal,
+                clearance=pm.clearance)
 
 
 def _walk(point: list[float], behaviour: Behaviour, mean: list[float], nxt: Box) -> float:

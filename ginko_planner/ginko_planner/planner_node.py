@@ -38,8 +38,8 @@ from ginko_learner.errors import GinkoError
 from ginko_planner.conversions import plan_to_msgs
 from ginko_planner.lockstep import LinkError, LockstepLink
 from ginko_planner.navigation import NavigationLimits, Navigator
-from ginko_planner.oqb import (ROBUST_CLEARANCE_STEPS, PlanningModel, goal_box,
-                               nominal_behaviours, plan, step_length)
+from ginko_planner.oqb import (COMPILED_SEARCH, ROBUST_CLEARANCE_STEPS, PlanningModel,
+                               goal_box, nominal_behaviours, plan, step_length)
 
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST, depth=1,
@@ -147,6 +147,11 @@ class PlannerNode(Node):
             self, NavigateToRegion, '/ginko/navigate', self._navigate,
             goal_callback=self._accept_goal, cancel_callback=lambda _: CancelResponse.ACCEPT,
             callback_group=ReentrantCallbackGroup())
+        if not COMPILED_SEARCH:
+            self.get_logger().warning(
+                'the compiled OQB search (ginko_planner/src/oqb_native.c) is not built: plans '
+                'are the same, about 10x slower. Install a C compiler and python3-dev and '
+                'rebuild ginko_planner.')
 
     def _on_model(self, msg: ModelMsg) -> None:
         self._set_model(msg)

@@ -28,10 +28,11 @@ BUILD_STAMP = INSTALL / '.ginko-build.sha256'
 SETUP_LOG = ROOT / 'log' / 'ginko-setup.log'
 PY_TAG = 'python3.11'
 # Files whose change needs a rebuild. Python sources are symlinked (--symlink-install), so
-# editing a module needs none; adding data files, entry points or interfaces does.
+# editing a module needs none; adding data files, entry points or interfaces, or editing C
+# sources (ginko_planner/src, the compiled OQB search), does.
 BUILD_INPUT_GLOBS = ('package.xml', 'CMakeLists.txt', 'setup.py', 'setup.cfg', 'resource/*',
                      'msg/*', 'srv/*', 'action/*', 'worlds/*', 'config/*', 'launch/*',
-                     'params/*')
+                     'params/*', 'src/*')
 # Commands that need no set-up at all.
 NO_SETUP = {'help', '-h', '--help'}
 
