@@ -22,13 +22,19 @@ client loop; beside it, for the diagnosis only, the same server on planner_node'
 ``--block`` calls, so load changes on this shared machine hit both alike. ``--profile FILE``
 runs the planner's /ginko/plan callback under cProfile and prints where its time goes.
 
+After the processes have stopped, the same requests are planned in this process with ``plan``
+as the node calls it, once with the compiled search (``ginko_planner/src/oqb_native.c``) and
+once with the Python search it mirrors (the peer), alternating in blocks, and the two answers
+are compared request by request.
+
 Targets (issue 9): server side (the response's ``planning_time_ms``) p50 <= 1 ms and p99 <= 5
 ms; end to end p50 within 2x of the bare round trip.
 
 Usage (in the project environment, e.g. after ``eval "$(scripts/ginko env)"``):
     bench/plan_latency.py [--requests 2000] [--min-regions 500] [--domain 121] [--seed 0]
 The last line is one JSON object: server_p50_ms, server_p99_ms, e2e_p50_ms, bare_rclpy_p50_ms,
-ratio (e2e p50 over bare p50), regions, requests.
+ratio (e2e p50 over bare p50), regions, requests, compiled_search, inproc_compiled_p50_ms,
+inproc_python_p50_ms, inproc_same_plans.
 """
 from __future__ import annotations
 
@@ -196,6 +202,44 @@ def plan_requests(world, n: int, goal_size: float, seed: int) -> list:
     return out
 
 
+def inprocess(msg, requests: list, block: int) -> dict:
+    """The same requests planned in this process with plan() as the node calls it, with the
+    compiled search and with the Python one (``ginko_planner.oqb._oqb_native`` unset), in
+    alternating blocks on one PlanningModel each; and whether the two give the same plans."""
+
+    from ginko_learner.conversions import model_from_msg
+    from ginko_planner import oqb
+    from ginko_planner.errors import NoPlanError
+
+    model = model_from_msg(msg)
+    nominal = oqb.nominal_behaviours(model)
+    margin = oqb.step_length(model, nominal)
+    compiled = oqb._oqb_native
+    models = {'compiled': oqb.PlanningModel(model), 'python': oqb.PlanningModel(model)}
+    times: dict[str, list[float]] = {'compiled': [], 'python': []}
+    plans: dict[str, list] = {'compiled': [], 'python': []}
+    tasks = [(tuple(r.start), oqb.goal_box(r.goal_lower, r.goal_upper)) for r in requests]
+    try:
+        for first in range(0, len(tasks), block):
+            for name in ('compiled', 'python') if compiled is not None else ('python',):
+                oqb._oqb_native = compiled if name == 'compiled' else None
+                pm = models[name]
+                for start, goal in tasks[first:first + block]:
+                    t = time.perf_counter()
+                    try:
+                        result = oqb.plan(pm, start, goal, max_depth=24, max_nodes=20_000,
+                                          optimistic=True, nominal=nominal, margin=margin,
+                                          clearance=oqb.ROBUST_CLEARANCE_STEPS * margin)
+                    except NoPlanError as err:
+                        result = (err.reason, err.nodes_expanded)
+                    times[name].append((time.perf_counter() - t) * 1e3)
+                    plans[name].append(result)
+    finally:
+        oqb._oqb_native = compiled
+    same = sum(a == b for a, b in zip(plans['compiled'], plans['python']))
+    return {'times': times, 'same': same, 'compiled': compiled is not None}
+
+
 # ------------------------------------------------------------------------------ the client
 
 
@@ -319,7 +363,8 @@ def run(args: argparse.Namespace, processes: Processes) -> dict:
     finally:
         client.close()
     codes = processes.stop_all()
-    return {'world': world, 'regions': len(msg.regions), 'wander_steps': steps,
+    local = inprocess(msg, requests, args.block)  # after the processes: nothing competes
+    return {'world': world, 'inprocess': local, 'regions': len(msg.regions), 'wander_steps': steps,
             'learn_s': learn_s, 'cold': cold, 'bare_cold': bare_cold, 'server': server,
             'e2e': e2e_ms, 'bare': bare_ms, 'overhead': overhead, 'bare_mt': mt_ms,
             'planned': planned,
@@ -421,6 +466,21 @@ def main() -> int:
               f'{max(values) if values else float("nan"):>8.3f}  {target:<24} {result}')
     print(f'{"e2e p50 / bare p50":<48} {ratio:>7.2f}x {"":>8} {"":>8}  {"<= 2x":<24} '
           f'{verdict(ratio <= 2.0)}')
+    local = r['inprocess']
+    for name, label in (('compiled', 'in-process plan(), compiled search'),
+                        ('python', 'in-process plan(), Python search (the peer)')):
+        values = local['times'][name]
+        if values:
+            print(f'{label:<48} {percentile(values, 50):>8.3f} {percentile(values, 99):>8.3f} '
+                  f'{max(values):>8.3f}')
+    if local['compiled']:
+        speedup = percentile(local['times']['python'], 50) / \
+            percentile(local['times']['compiled'], 50)
+        print(f'compiled search: {speedup:.1f}x the Python search at p50; the same plan (or the '
+              f'same reason for none) for {local["same"]} of {args.requests} requests')
+    else:
+        print('compiled search NOT BUILT (ginko_planner/src/oqb_native.c): the planner ran the '
+              'Python search; install a C compiler and python3-dev and run scripts/ginko setup')
     print(f'server p50 {server_p50:.3f} ms: {verdict(server_p50 <= 1.0)} (<= 1 ms); server p99 '
           f'{server_p99:.3f} ms: {verdict(server_p99 <= 5.0)} (<= 5 ms); e2e p99 '
           f'{e2e_p99:.3f} ms, bare p99 {bare_p99:.3f} ms')
@@ -433,7 +493,12 @@ def main() -> int:
     print(json.dumps({'server_p50_ms': round(server_p50, 4), 'server_p99_ms': round(server_p99, 4),
                       'e2e_p50_ms': round(e2e_p50, 4), 'bare_rclpy_p50_ms': round(bare_p50, 4),
                       'ratio': round(ratio, 3), 'regions': r['regions'],
-                      'requests': args.requests}))
+                      'requests': args.requests, 'compiled_search': local['compiled'],
+                      'inproc_compiled_p50_ms': round(percentile(
+                          local['times']['compiled'], 50), 4) if local['compiled'] else None,
+                      'inproc_python_p50_ms': round(percentile(local['times']['python'], 50),
+                                                    4),
+                      'inproc_same_plans': local['same'] if local['compiled'] else None}))
     return 0
 
 

@@ -33,6 +33,7 @@ import numpy as np
 from ginko_learner.box import Box
 from ginko_learner.regions import CharacteristicRegion
 from ginko_planner.errors import NoPlanError
+from ginko_planner import oqb
 from ginko_planner.oqb import PlanningModel, plan, validate_plan
 
 INF = math.inf
@@ -106,6 +107,22 @@ def default_world_model() -> dict[str, list[CharacteristicRegion]]:
     return model
 
 
+def repeated(pm: PlanningModel, starts, goal: Box, repeats: int, budget_s: float) -> list:
+    """Times (ms) of plans on one PlanningModel from the starts in turn."""
+    times = []
+    deadline = time.perf_counter() + budget_s
+    for start in itertools.islice(itertools.cycle(starts), repeats):
+        t = time.perf_counter()
+        try:
+            plan(pm, start, goal)
+        except NoPlanError:
+            pass
+        times.append((time.perf_counter() - t) * 1e3)
+        if time.perf_counter() > deadline and len(times) >= 3:
+            break
+    return times
+
+
 def measure(model, starts, goal: Box, repeats: int, budget_s: float) -> dict:
     """Build, cold and repeated plan times (ms) and the plan found."""
     builds, colds = [], []
@@ -121,20 +138,19 @@ def measure(model, starts, goal: Box, repeats: int, budget_s: float) -> dict:
                     'reason': err.reason, 'nodes': err.nodes_expanded,
                     'cold_ms': (time.perf_counter() - t) * 1e3}
         colds.append((time.perf_counter() - t) * 1e3)
-    pm = PlanningModel(model)
-    times = []
-    deadline = time.perf_counter() + budget_s
-    for start in itertools.islice(itertools.cycle(starts), repeats):
-        t = time.perf_counter()
+    times = repeated(PlanningModel(model), starts, goal, repeats, budget_s)
+    python_p50 = None
+    if oqb.COMPILED_SEARCH and fresh.dim == 2:  # the peer: the Python search it mirrors
+        compiled = oqb._oqb_native
+        oqb._oqb_native = None
         try:
-            plan(pm, start, goal)
-        except NoPlanError:
-            pass
-        times.append((time.perf_counter() - t) * 1e3)
-        if time.perf_counter() > deadline and len(times) >= 3:
-            break
-    return {'regions': len(pm), 'build_ms': float(np.median(builds)),
+            python_p50 = float(np.median(repeated(PlanningModel(model), starts, goal, repeats,
+                                                  budget_s)))
+        finally:
+            oqb._oqb_native = compiled
+    return {'regions': len(fresh), 'build_ms': float(np.median(builds)),
             'cold_ms': float(np.median(colds)), 'p50_ms': float(np.median(times)),
+            'python_p50_ms': python_p50,
             'p90_ms': float(np.percentile(times, 90)), 'runs': len(times),
             'steps': len(first.steps), 'nodes': first.nodes_expanded,
             'valid': not validate_plan(model, first, starts[0], goal), 'plan': first.actions}
@@ -161,14 +177,18 @@ def main() -> int:
             print(f'{name:>14} {dim:>2} {r["regions"]:>7} {r["build_ms"]:>9.2f} '
                   f'{r["cold_ms"]:>8.2f}  no plan: {r["reason"]}', flush=True)
             return
+        python = '' if r['python_p50_ms'] is None else f'{r["python_p50_ms"]:.3f}'
         print(f'{name:>14} {dim:>2} {r["regions"]:>7} {r["build_ms"]:>9.2f} {r["cold_ms"]:>8.2f} '
-              f'{r["p50_ms"]:>7.3f} {r["p90_ms"]:>7.3f} {r["steps"]:>5} {r["nodes"]:>6} '
-              f'{str(r["valid"]):>5}', flush=True)
+              f'{r["p50_ms"]:>7.3f} {r["p90_ms"]:>7.3f} {python:>9} {r["steps"]:>5} '
+              f'{r["nodes"]:>6} {str(r["valid"]):>5}', flush=True)
 
     print(f'OQB plan time (sweep reading, cost steps); numpy {np.__version__}, '
-          f'{args.blocked:.0%} of grid cells blocked, seed {args.seed}')
+          f'{args.blocked:.0%} of grid cells blocked, seed {args.seed}; compiled search '
+          f'{"built" if oqb.COMPILED_SEARCH else "NOT BUILT"} (py p50: the same plans with the '
+          'Python search, 2 sensors)')
     header = (f'{"model":>14} {"D":>2} {"regions":>7} {"build ms":>9} {"cold ms":>8} '
-              f'{"p50 ms":>7} {"p90 ms":>7} {"steps":>5} {"nodes":>6} {"valid":>5}')
+              f'{"p50 ms":>7} {"p90 ms":>7} {"py p50 ms":>9} {"steps":>5} {"nodes":>6} '
+              f'{"valid":>5}')
     print(header)
     print('-' * len(header), flush=True)
     world = default_world_model()

@@ -2,7 +2,9 @@
 from __future__ import annotations
 
 import math
-from typing import Iterable, Sequence
+import os
+from functools import cache
+from typing import Any, Iterable, Sequence, TypeVar
 
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
@@ -16,8 +18,45 @@ from ginko_learner.box import Box
 from ginko_learner.regions import CharacteristicRegion
 
 
+M = TypeVar('M')
+# ROS_PYTHON_CHECK_FIELDS=1 asks the generated messages to check every field: then every
+# message is built by its constructor
+_CHECK_FIELDS = os.environ.get('ROS_PYTHON_CHECK_FIELDS', '') == '1'
+
+
+@cache
+def _field_names(cls: type) -> frozenset[str] | None:
+    """A generated message class's field names, or None if its layout is not the one
+    ``build_msg`` knows (rosidl_generator_py of Jazzy: one slot per field and _check_fields)."""
+    slots = getattr(cls, '__slots__', None)
+    fields = getattr(cls, '_fields_and_field_types', None)
+    if not slots or not isinstance(fields, dict) or \
+            set(slots) != {'_' + f for f in fields} | {'_check_fields'}:
+        return None
+    return frozenset(fields)
+
+
+def build_msg(cls: type[M], **fields: Any) -> M:
+    """``cls(**fields)`` with every field given, without the generated constructor.
+
+    The constructor builds a default for every nested message field even when it is given
+    (``kwargs.get('oqb', Box())``): a plan step cost 19 us instead of 6, most of the plan
+    service's time outside the search (bench/plan_latency.py). The fields are set through the
+    message's own setters, as the constructor does; a class of another layout, a call that
+    does not give every field, and ``ROS_PYTHON_CHECK_FIELDS=1`` go through the constructor.
+    """
+    names = None if _CHECK_FIELDS else _field_names(cls)
+    if names is None or fields.keys() != names:
+        return cls(**fields)
+    msg = cls.__new__(cls)
+    msg._check_fields = False  # what the constructor sets unless ROS_PYTHON_CHECK_FIELDS=1
+    for name, value in fields.items():
+        setattr(msg, name, value)
+    return msg
+
+
 def box_to_msg(box: Box) -> BoxMsg:
-    return BoxMsg(lower=list(box.lower), upper=list(box.upper))
+    return build_msg(BoxMsg, lower=box.lower, upper=box.upper)
 
 
 def box_from_msg(msg: BoxMsg) -> Box:
@@ -29,8 +68,8 @@ def region_to_msg(region: CharacteristicRegion) -> RegionMsg:
     """A region as a message; a region without data gets a data_box with empty bounds."""
     data_box = BoxMsg(lower=[], upper=[]) if region.data_box is None else \
         box_to_msg(region.data_box)
-    return RegionMsg(
-        action=region.action, id=int(region.id), box=box_to_msg(region.box),
+    return build_msg(
+        RegionMsg, action=region.action, id=int(region.id), box=box_to_msg(region.box),
         behaviour=[int(b) for b in region.behaviour], data_count=int(region.data_count),
         support=int(region.support), purity=float(region.purity),
         marked_incorrect=bool(region.marked_incorrect),

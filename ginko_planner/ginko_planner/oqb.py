@@ -1021,11 +1021,11 @@ class _Subgoals:
     """Growing arrays of the subgoal regions generated so far (signed bounds): a search tree."""
 
     @classmethod
-    def of(cls, bounds: np.ndarray, parent: np.ndarray, ref: np.ndarray) -> _Subgoals:
-        """A finished tree from its arrays (the compiled search's; costs are not kept)."""
+    def of(cls, bounds: np.ndarray, parent: np.ndarray, ref: np.ndarray,
+           cost: np.ndarray) -> _Subgoals:
+        """A tree from its arrays (the compiled search's); ``add`` copies them when it grows."""
         nodes = cls.__new__(cls)
-        nodes.bounds, nodes.parent, nodes.ref = bounds, parent, ref
-        nodes.cost = np.empty(0)
+        nodes.bounds, nodes.parent, nodes.ref, nodes.cost = bounds, parent, ref, cost
         nodes.n = len(parent)
         return nodes
 
@@ -1275,7 +1275,7 @@ class _GoalTree:
 
     def __init__(self, goal: Box) -> None:
         self.nodes = _Subgoals(goal)
-        self.levels: list[np.ndarray] = [np.zeros(1, dtype=np.int64)]
+        self.levels: list[np.ndarray] | None = [np.zeros(1, dtype=np.int64)]
         self.expanded_before = [0]  # subgoals expanded to build the levels before each level
         self.exhausted = False
 
@@ -1287,18 +1287,22 @@ def _search_goal_tree(pm: PlanningModel, s: np.ndarray, goal: Box, max_depth: in
 
     Ties go to the first subgoal of that depth (by action name, then region, then the order of
     their parents); an OQB inside a subgoal of no greater depth is pruned (``undominated``).
-    Swept OQBs of two sensors are searched by the compiled twin of this search where it is
-    built (``_native_search``); every other case, and every machine without it, runs this one.
+    Levels of swept OQBs of two sensors are built by the compiled twin of this search where it
+    is built (``_native_search``); every other case, and every machine without it, builds them
+    here, one level at a time.
     """
-    if _oqb_native is not None and mode == 'sweep' and pm.dim == 2:
-        return _native_search(pm, s, goal, max_depth, max_nodes)
+    native = _oqb_native is not None and mode == 'sweep' and pm.dim == 2
     key = (goal.lower, goal.upper, mode)
     tree = pm._trees.pop(key, None)
+    if tree is None and native:
+        return _native_search(pm, s, goal, key, max_depth, max_nodes)
     if tree is None:
         tree = _GoalTree(goal)
         if len(pm._trees) >= _GOAL_TREES:
             pm._trees.pop(next(iter(pm._trees)))
     pm._trees[key] = tree  # most recently used last
+    if tree.levels is None:
+        _levels(tree)
     nodes = tree.nodes
     s_signed = np.concatenate([s, -s])
     depth = 1
@@ -1306,6 +1310,8 @@ def _search_goal_tree(pm: PlanningModel, s: np.ndarray, goal: Box, max_depth: in
         if depth >= len(tree.levels):
             if tree.exhausted:
                 return None, nodes, tree.expanded_before[-1], False
+            if native:  # the levels built so far did not hold the start: deeper ones do
+                return _native_search(pm, s, goal, key, max_depth, max_nodes)
             frontier = tree.levels[-1]
             expanded = tree.expanded_before[-1]
             if expanded + frontier.size > max_nodes:
@@ -1336,12 +1342,15 @@ _NATIVE_STATUS = ('found', 'exhausted', 'depth limit', 'node limit')
 _NATIVE_MOST = 2 ** 62  # limits beyond a C long mean "no limit" alike
 
 
-def _native_search(pm: PlanningModel, s: np.ndarray, goal: Box, max_depth: int, max_nodes: int
-                   ) -> tuple[_Found | None, _Subgoals, int, bool]:
-    """``_search_goal_tree`` for swept OQBs of two sensors, by ``_oqb_native`` (fresh each time).
+def _native_search(pm: PlanningModel, s: np.ndarray, goal: Box, key: tuple[object, ...],
+                   max_depth: int, max_nodes: int) -> tuple[_Found | None, _Subgoals, int, bool]:
+    """``_search_goal_tree`` by ``_oqb_native``: its result, and the tree kept for other starts.
 
-    The compiled search builds the levels as a fresh ``_GoalTree`` would and returns the same
-    result (``test/planner/test_native.py``); it is fast enough not to need the tree's reuse.
+    The compiled search builds, from scratch, the levels ``_search_goal_tree`` builds one at a
+    time, node for node in the same order (``test/planner/test_native.py``), and stops where
+    that search would: at the first level holding ``s``, at an empty level, after
+    ``max_depth`` levels, or before a level that would pass ``max_nodes``. A kept tree's levels
+    did not hold this start, so the fresh search gives the answer the kept tree would.
     """
     status, expanded, found, n, bounds, parent, ref = _oqb_native.search_goal_tree(
         _signed(goal), np.ascontiguousarray(s, dtype=np.float64), *pm.native_layout(),
@@ -1349,21 +1358,52 @@ def _native_search(pm: PlanningModel, s: np.ndarray, goal: Box, max_depth: int, 
         _PAIRWISE_MOST)
     nodes = _Subgoals.of(np.frombuffer(bounds).reshape(n, 4),
                          np.frombuffer(parent, dtype=np.int64),
-                         np.frombuffer(ref, dtype=np.int64))
+                         np.frombuffer(ref, dtype=np.int64), np.empty(0))  # costs: _levels
     outcome = _NATIVE_STATUS[status]
+    tree = _GoalTree.__new__(_GoalTree)
+    tree.nodes = nodes
+    tree.levels = None  # made from the parents when the tree is reused (_levels)
+    tree.exhausted = outcome == 'exhausted'
+    if len(pm._trees) >= _GOAL_TREES:
+        pm._trees.pop(next(iter(pm._trees)))
+    pm._trees[key] = tree
     if outcome == 'node limit':
         raise NoPlanError(
             f'node limit {max_nodes} reached after expanding {expanded} subgoals without '
             'reaching the start', nodes_expanded=expanded)
-    if outcome == 'found':
-        depth = 1
-        node = int(nodes.parent[found])
-        while node > 0:
-            depth += 1
-            node = int(nodes.parent[node])
-        return ((float(depth), int(nodes.parent[found]), int(nodes.ref[found]),
-                 nodes.bounds[found]), nodes, expanded, False)
-    return None, nodes, expanded, outcome == 'depth limit'
+    if outcome != 'found':
+        return None, nodes, expanded, outcome == 'depth limit'
+    depth = 1
+    node = int(nodes.parent[found])
+    while node > 0:
+        depth += 1
+        node = int(nodes.parent[node])
+    return ((float(depth), int(nodes.parent[found]), int(nodes.ref[found]), nodes.bounds[found]),
+            nodes, expanded, False)
+
+
+def _levels(tree: _GoalTree) -> None:
+    """The levels, expansion counts and costs of a tree the compiled search built.
+
+    A level's subgoals follow one another in their parents' order, so the parents are sorted
+    and a level ends where they leave the level before it; building a level expanded every
+    subgoal before it.
+    """
+    n = tree.nodes.n
+    starts = [0, 1]
+    while starts[-1] < n:
+        starts.append(int(np.searchsorted(tree.nodes.parent, starts[-1], side='left')))
+    tree.levels = [np.arange(a, b) for a, b in zip(starts[:-1], starts[1:])]
+    tree.expanded_before = starts[:-1]
+    nodes = tree.nodes
+    nodes.cost = np.repeat(np.arange(len(tree.levels), dtype=float),
+                           np.diff(starts))  # a subgoal's cost is its depth
+    # the search's arrays are read-only views of its bytes: the Python search may grow them
+    nodes.bounds, nodes.parent, nodes.ref = nodes.bounds.copy(), nodes.parent.copy(), \
+        nodes.ref.copy()
+    if tree.exhausted:
+        tree.levels.append(np.arange(n, n))
+        tree.expanded_before.append(n)
 
 
 def _search_fewest_steps(pm: PlanningModel, s: np.ndarray, goal: Box, max_depth: int,

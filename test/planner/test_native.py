@@ -192,3 +192,29 @@ def test_first_below_is_the_first_row_wholly_below(rows, bound):
     assert NATIVE.first_below(arr, np.array(bound)) == expected
     with pytest.raises(ValueError, match='whole rows'):
         NATIVE.first_below(np.zeros(5), np.array(bound))
+
+
+@needs_native
+@SEARCH_SETTINGS
+@given(models_2d(), st.lists(st.tuples(st.floats(-1, 11), st.floats(-1, 11)), min_size=2,
+                             max_size=5), st.lists(st.integers(1, 8), min_size=5, max_size=5),
+       st.booleans())
+def test_a_kept_tree_gives_every_start_what_a_fresh_search_gives(monkeypatch, case, starts,
+                                                                 depths, switch):
+    """Plans to one goal from several starts on one PlanningModel (the kept regression, built
+    by the compiled search, then reused or grown) equal fresh Python searches; with ``switch``
+    the Python search grows the trees the compiled one built."""
+    model, _, goal = case
+    pm = PlanningModel(model)
+    for k, (start, depth) in enumerate(zip(starts, depths)):
+        with monkeypatch.context() as m:
+            if switch and k % 2:
+                m.setattr(core, '_oqb_native', None)
+            try:
+                kept = plan(pm, start, goal, max_depth=depth)
+            except NoPlanError as err:
+                kept = ('no plan', err.reason, err.nodes_expanded)
+        with monkeypatch.context() as m:
+            m.setattr(core, '_oqb_native', None)
+            fresh = _outcome(model, start, goal, max_depth=depth)
+        assert kept == fresh
