@@ -35,7 +35,10 @@ from like any other.
 The plan search regresses from the goal: a subgoal region (initially the goal), the OQBs of the
 subgoal for every action, and a stop when the start lies in an OQB. Breadth-first order makes the
 plan with the fewest steps win (``cost='steps'``, the paper); ``'expected_steps'`` is the
-quantitative extension the paper's closing section asks for.
+quantitative extension the paper's closing section asks for. For two sensors and swept OQBs
+(what /ginko/plan runs) the breadth-first regression has a compiled twin,
+``ginko_planner/src/oqb_native.c``, that builds the same subgoals in the same order about 15x
+faster; ``COMPILED_SEARCH`` says whether it is built, and without it this module's search runs.
 
 >>> from ginko_learner.regions import CharacteristicRegion
 >>> left = CharacteristicRegion('move_left', 0, Box((2.0, 0.0), (6.0, 4.0)), (-1, 0))
@@ -383,12 +386,10 @@ def _sweep_signed_2d(signed: Sequence[float], axis: int, sign: int,
         if record is None:
             continue
         q_lo, q_hi = record[2], record[3]
-        rest_lo = b_lo
         if q_lo > b_lo:
             piece_hi = q_lo - clearance
             if piece_hi >= b_lo:
                 stack.append((b_lo, piece_hi))
-            rest_lo = q_lo
         if q_hi < b_hi:
             piece_lo = q_hi + clearance
             if piece_lo <= b_hi:
@@ -1106,10 +1107,6 @@ def _signed(box: Box) -> np.ndarray:
     return np.array(box.lower + tuple(-v for v in box.upper))
 
 
-def _box(signed: np.ndarray, dim: int) -> Box:
-    return Box(tuple(signed[:dim].tolist()), tuple((-signed[dim:]).tolist()))
-
-
 def plan(model: Model | PlanningModel, start: Sequence[float], goal: Box, *,
          max_depth: int = DEFAULT_MAX_DEPTH, cost: Cost = 'steps',
          max_nodes: int = DEFAULT_MAX_NODES, oqb: OqbMode = 'sweep', optimistic: bool = False,
@@ -1120,7 +1117,8 @@ def plan(model: Model | PlanningModel, start: Sequence[float], goal: Box, *,
     The search regresses from the goal, many subgoals at once (numpy arrays over subgoals x
     regions). With ``cost='steps'`` it finds the plan with the fewest steps: breadth-first, as
     in the paper, for up to two sensors (the regression from a goal is kept per PlanningModel
-    and reused for other starts, ``_GoalTree``); in A* order on a lower bound of the steps still
+    and reused for other starts, ``_GoalTree``; built by the compiled search where it is
+    built, see ``COMPILED_SEARCH``); in A* order on a lower bound of the steps still
     needed for more (``_search_fewest_steps``). With ``'expected_steps'`` every step costs
     the action steps its regions' mean change per step needs to reach the next region (at least
     one; one when unknown), estimated from the middle of its OQB clipped to the model's finite

@@ -6,8 +6,10 @@
  * same subgoals, the same plan and the same counts (test/planner/test_native.py compares the
  * two on random models). It exists because the Python search costs ~50 us a subgoal, most of
  * it interpreter and numpy call overhead, and /ginko/plan is asked for plans at the rate of a
- * robot's control loop (bench/plan_latency.py). No numpy headers: arrays come in as buffers of
- * C doubles and int64s, laid out by oqb._native_search, which also checks their sizes.
+ * robot's control loop (bench/plan_latency.py: 15x faster at p50). No numpy headers: arrays
+ * come in as buffers of C doubles and int64s, laid out by PlanningModel.native_layout; this
+ * file checks their sizes and references, and oqb._native_search keeps the tree it returns.
+ * The arithmetic is the Python search's, in the same order: build without -ffast-math.
  *
  * Boxes are signed bounds (lower0, lower1, -upper0, -upper1): a box a lies inside b when every
  * signed bound of b is <= a's, and a point p lies in a box when every bound is <= (p, -p).
@@ -18,8 +20,6 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
-
-#define EPS 1e-9
 
 enum { FOUND = 0, EXHAUSTED = 1, DEPTH_LIMIT = 2, NODE_LIMIT = 3 };
 
