@@ -4,7 +4,10 @@ Follows the plan being executed (latched /ginko/active_plan) with the simple mon
 on every configuration (/ginko/configuration): it reports when the goal is reached, when the
 next region is entered and when the current OQB is left prematurely; on a premature exit the
 reactive monitor asks /ginko/plan for a patch plan from the current configuration to the next
-OQB of the original plan and publishes it (/ginko/monitor/patch_plan). It also reports every
+OQB of the original plan and publishes it (/ginko/monitor/patch_plan); a request whose answer
+does not come within PATCH_TIMEOUT is asked again (a plan request changes nothing), at most
+PATCH_TRIES times, and a patch plan that cannot be had is reported as a 'plan_failed' event
+saying why (no planner, no answer, or the planner's reason). It also reports every
 datum the learner found misclassified (/ginko/learner/misclassified). Events go to
 /ginko/monitor/events (ginko_msgs/msg/MonitorEvent), one message each.
 
@@ -40,6 +43,22 @@ STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryP
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST, depth=1,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
+PATCH_TIMEOUT = 1.0  # s to wait for a patch plan before asking again (an answer can be lost)
+PATCH_TRIES = 3  # most requests for one patch plan
+
+
+@dataclass
+class _PatchRequest:
+    """A patch plan asked of /ginko/plan and not answered yet."""
+
+    request: PlanSrv.Request
+    base: ActivePlan  # the plan revision it patches
+    index: int  # the step whose OQB was left
+    step: int
+    configuration: list[float]
+    future: object = None
+    sent: float = 0.0
+    tries: int = 0
 
 
 @dataclass(frozen=True)
@@ -94,6 +113,8 @@ class MonitorNode(Node):
             raw=True)
         self.create_subscription(Experience, '/ginko/learner/misclassified',
                                  self._on_misclassified, QoSProfile(depth=100))
+        self._patch: _PatchRequest | None = None
+        self.create_timer(PATCH_TIMEOUT / 10, self._check_patch)
         self.counts = {e.value: 0 for e in Event}
         self.counts['misclassified'] = 0
 
@@ -122,6 +143,7 @@ class MonitorNode(Node):
         self._plan_msg = msg
         self._index = 0
         self._exited = False
+        self._patch = None  # a patch of an earlier revision is no use now
 
     def _on_configuration_batch(self, data: bytes) -> None:
         """This configuration and every one queued behind it (ginko_learner.streams)."""
@@ -160,26 +182,54 @@ class MonitorNode(Node):
         steps = self._plan.steps
         nxt = steps[self._index + 1].oqb if self._index + 1 < len(steps) else self._goal
         if not self._plan_client.service_is_ready():
+            self._emit('plan_failed', step, configuration,
+                       f'no patch plan: {self._plan_client.srv_name} is not available')
             return
-        request = PlanSrv.Request(goal_lower=list(nxt.lower), goal_upper=list(nxt.upper),
-                                  start=configuration)
-        base = self._plan_msg
+        self._patch = _PatchRequest(
+            request=PlanSrv.Request(goal_lower=list(nxt.lower), goal_upper=list(nxt.upper),
+                                    start=configuration),
+            base=self._plan_msg, index=self._index, step=step, configuration=configuration)
+        self._send_patch(self._patch)
 
-        def done(future) -> None:
-            response = future.result()
-            if response is None or not response.success:
-                why = response.message if response is not None else 'no answer'
-                self._emit('plan_failed', step, configuration, f'no patch plan: {why}')
-                return
-            patch = ActivePlan(plan_id=base.plan_id, revision=base.revision + 1,
-                               goal=base.goal, index=0, active=True,
-                               steps=list(response.steps) + list(base.steps[self._index + 1:]))
-            patch.header.stamp = self.get_clock().now().to_msg()
-            self._patch_pub.publish(patch)
-            self._emit('patch_plan', step, configuration,
-                       f'patch plan of {len(response.steps)} steps to the next OQB')
+    def _send_patch(self, patch: _PatchRequest) -> None:
+        patch.tries += 1
+        patch.sent = time.monotonic()
+        patch.future = self._plan_client.call_async(patch.request)
+        patch.future.add_done_callback(lambda future: self._on_patch(patch, future))
 
-        self._plan_client.call_async(request).add_done_callback(done)
+    def _check_patch(self) -> None:
+        """Ask again for a patch plan whose answer is overdue; give up after PATCH_TRIES."""
+        patch = self._patch
+        if patch is None or patch.future.done() or \
+                time.monotonic() - patch.sent < PATCH_TIMEOUT:
+            return
+        self._plan_client.remove_pending_request(patch.future)
+        if patch.tries < PATCH_TRIES:
+            self._send_patch(patch)
+            return
+        self._patch = None
+        self._emit('plan_failed', patch.step, patch.configuration,
+                   f'no patch plan: {self._plan_client.srv_name} did not answer '
+                   f'{patch.tries} requests in {PATCH_TIMEOUT:g} s each')
+
+    def _on_patch(self, patch: _PatchRequest, future) -> None:
+        if patch is not self._patch:
+            return  # superseded by a newer plan revision, or given up
+        self._patch = None
+        response = future.result()
+        if response is None or not response.success:
+            why = response.message if response is not None else 'no answer'
+            self._emit('plan_failed', patch.step, patch.configuration, f'no patch plan: {why}')
+            return
+        base = patch.base
+        result = ActivePlan(plan_id=base.plan_id, revision=base.revision + 1,
+                            goal=base.goal, index=0, active=True,
+                            steps=list(response.steps) + list(base.steps[patch.index + 1:]))
+        result.header.stamp = self.get_clock().now().to_msg()
+        self._patch_pub.publish(result)
+        self._emit('patch_plan', patch.step, patch.configuration,
+                   f'patch plan of {len(response.steps)} steps to the next OQB'
+                   + (f' (asked {patch.tries} times)' if patch.tries > 1 else ''))
 
     def _on_misclassified(self, msg: Experience) -> None:
         self._emit('misclassified', msg.after.step, msg.before.values,
