@@ -40,6 +40,7 @@ from ginko_learner.streams import UndecodableLog, take_queued
 #: to ~40 messages at the graph's rate) took 0.7 s less CPU per 20,000-step wander than 2 ms;
 #: services wait at most this long more (acknowledgements go out every publish_period anyway).
 BATCH_PERIOD = 0.010
+SEED_RESEND_AFTER = 2.0  # s without an answer to the seeding GetWorld before asking again
 STREAM_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                         depth=10000, durability=DurabilityPolicy.VOLATILE)
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
@@ -153,7 +154,8 @@ class LearnerNode(Node):
         # The simulator's first configuration may be published before this subscription
         # matched: ask the simulator for its current one so the first experience is not lost.
         self._world_client = self.create_client(GetWorld, '/ginko/sim/get_world')
-        self._seeded = False
+        self._seed_request = None  # the GetWorld call in flight
+        self._seed_sent = 0.0
         self._seed_timer = self.create_timer(0.5, self._seed_configuration)
         self._seed_configuration()
         self._tick()
@@ -198,19 +200,28 @@ class LearnerNode(Node):
         self._learn(self._builder.add_configuration(msg.episode, msg.step, msg.values))
 
     def _seed_configuration(self) -> None:
-        if self._seeded or self._world_client.service_is_ready() is False:
+        pending = self._seed_request
+        if pending is not None:
+            if pending.done() or time.monotonic() - self._seed_sent < SEED_RESEND_AFTER:
+                return
+            self._world_client.remove_pending_request(pending)  # the answer was lost: ask again
+            self._seed_request = None
+        if self._world_client.service_is_ready() is False:
             return
-        self._seeded = True
 
         def done(future) -> None:
+            if future is not self._seed_request:
+                return
+            self._seed_request = None
             response = future.result()
             if response is None or not response.success:
-                self._seeded = False  # try again on the next tick
-                return
+                return  # try again on the next tick
             self._seed_timer.cancel()
             self._on_configuration(response.configuration)
 
-        self._world_client.call_async(GetWorld.Request()).add_done_callback(done)
+        self._seed_sent = time.monotonic()
+        self._seed_request = self._world_client.call_async(GetWorld.Request())
+        self._seed_request.add_done_callback(done)
 
     def _on_executed(self, msg: ExecutedActionFields) -> None:
         if msg.success:

@@ -109,11 +109,18 @@ def wander(node: ExplorerNode, executor, steps: int) -> int:
     if not node._world.wait_for_service(timeout_sec=30.0):
         node.get_logger().error('no simulator: /ginko/sim/get_world does not answer')
         return 1
-    future = node._world.call_async(GetWorld.Request())
-    if not _spin_until(executor, future.done, 30.0) or not future.result().success:
+    world = None
+    deadline = time.monotonic() + 30.0
+    while world is None and time.monotonic() < deadline and rclpy.ok():
+        future = node._world.call_async(GetWorld.Request())
+        if _spin_until(executor, future.done, 2.0):
+            world = future.result()
+        else:
+            node._world.remove_pending_request(future)  # the answer was lost: ask again
+    if world is None or not world.success:
         node.get_logger().error('the simulator did not describe its world')
         return 1
-    actions = list(future.result().actions)
+    actions = list(world.actions)
     wanderer = Wanderer(actions, seed=node.get_parameter('seed').value,
                         max_hold=node.get_parameter('max_hold').value)
     timeout = node.get_parameter('timeout').value
