@@ -7,7 +7,6 @@ Set-up is skipped when nothing it depends on changed (digests of the inputs are 
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 import shutil
 import subprocess
