@@ -14,6 +14,7 @@ True
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass
 from typing import Iterable, Sequence
 
@@ -50,6 +51,22 @@ class Box:
                 raise InvalidBoxError(f'box bound {i} has lower > upper: [{lo}, {hi}]')
             if lo == math.inf or hi == -math.inf:
                 raise InvalidBoxError(f'box bound {i} is empty at infinity: [{lo}, {hi}]')
+
+    @classmethod
+    def of_floats(cls, lower: tuple[float, ...], upper: tuple[float, ...]) -> Box:
+        """A box from two tuples of Python floats, checked as the constructor checks them but
+        not converted (the planner makes one per plan step: ~1.5 us instead of ~4.4).
+
+        Raises:
+            InvalidBoxError: as the constructor does.
+        """
+        if lower and len(lower) == len(upper) and all(map(operator.le, lower, upper)) and \
+                math.inf not in lower and -math.inf not in upper:  # NaN fails <=
+            box = object.__new__(cls)
+            object.__setattr__(box, 'lower', lower)
+            object.__setattr__(box, 'upper', upper)
+            return box
+        return cls(lower, upper)
 
     @classmethod
     def everything(cls, dim: int) -> Box:

@@ -1552,8 +1552,8 @@ def _build_plan(pm: PlanningModel, nodes: _Subgoals, found: tuple[int, int, np.n
         chain.append(nodes.bounds[node])
         node = int(nodes.parent[node])
     signed = np.array(chain)
-    boxes = [Box(tuple(lo), tuple(hi)) for lo, hi in
-             zip(signed[:, :dim].tolist(), (-signed[:, dim:]).tolist())]
+    boxes = [Box.of_floats(tuple(row[:dim]), tuple([-v for v in row[dim:]]))
+             for row in signed.tolist()]
     boxes.append(goal)
     regions = pm.ref_regions(refs, signed)
     means = pm.ref_mean[refs].tolist()
