@@ -31,7 +31,7 @@ class OptionalBuildExt(build_ext):
     @staticmethod
     def _warn(err):
         print(f'WARNING: ginko_planner: the compiled OQB search was not built ({err}); the '
-              'planner will use the same search in Python, about 10x slower. Install a C '
+              'planner will use the same search in Python, about 15x slower. Install a C '
               'compiler and the Python headers (python3-dev) and rebuild to get it.',
               file=sys.stderr)
 

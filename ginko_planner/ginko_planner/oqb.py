@@ -71,7 +71,7 @@ except ImportError:  # pragma: no cover - built without one: the same search in 
     _oqb_native = None
 COMPILED_SEARCH: bool = _oqb_native is not None
 """Whether the compiled twin of the breadth-first search is built (``_native_search``): plans
-are the same either way, about ten times faster with it."""
+are the same either way, about 15 times faster with it (bench/plan_latency.py)."""
 
 Cost = Literal['steps', 'expected_steps']
 COSTS: tuple[str, ...] = ('steps', 'expected_steps')

@@ -150,7 +150,7 @@ class PlannerNode(Node):
         if not COMPILED_SEARCH:
             self.get_logger().warning(
                 'the compiled OQB search (ginko_planner/src/oqb_native.c) is not built: plans '
-                'are the same, about 10x slower. Install a C compiler and python3-dev and '
+                'are the same, about 15x slower. Install a C compiler and python3-dev and '
                 'rebuild ginko_planner.')
 
     def _on_model(self, msg: ModelMsg) -> None:
