@@ -18,10 +18,11 @@ from ginko_msgs.msg import CharacteristicRegion as RegionMsg
 from ginko_msgs.msg import PlanStep as PlanStepMsg
 
 BOUNDS = st.lists(st.floats(allow_nan=False), min_size=0, max_size=4)
+TEXT = st.text(st.characters(blacklist_characters='\x00'), max_size=12)  # ROS strings end at NUL
 
 
 @settings(max_examples=100, deadline=None)
-@given(BOUNDS, BOUNDS, st.text(max_size=12), st.lists(st.integers(-1, 1), max_size=4),
+@given(BOUNDS, BOUNDS, TEXT, st.lists(st.integers(-1, 1), max_size=4),
        st.integers(0, 2 ** 32 - 1), st.floats(allow_nan=False))
 def test_built_messages_equal_and_serialise_as_the_constructors(lower, upper, action,
                                                                 behaviour, region_id, steps):
