@@ -62,6 +62,72 @@ def more_domains(ros_domain: int) -> Callable[[], int]:
     return take
 
 
+class Graph:
+    """An in-test rclpy node on a private context and the test's domain: the peer that talks to
+    the node processes a test starts."""
+
+    def __init__(self, domain: int) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node('ginko_test_graph', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def spin_until(self, condition: Callable[[], object], timeout: float,
+                   what: str | None = None) -> bool:
+        """Spin until ``condition()``; whether it held. With ``what``, fail the test naming it
+        after ``timeout`` s instead."""
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if time.monotonic() > deadline:
+                if what is not None:
+                    pytest.fail(f'timed out after {timeout} s waiting for {what}')
+                return False
+            self.executor.spin_once(timeout_sec=0.02)
+        return True
+
+    def lossy_service(self, srv_type, name: str, answer: Callable, lost: int = 1
+                      ) -> list[tuple[float, object]]:
+        """A service whose first ``lost`` requests are never answered, as a lost answer looks to
+        its client; ``answer(request, response)`` fills the others. Returns every request as it
+        comes in, with its time (monotonic)."""
+        from rclpy.callback_groups import ReentrantCallbackGroup
+        from rclpy.task import Future
+
+        asked: list[tuple[float, object]] = []
+
+        async def serve(request, response):
+            asked.append((time.monotonic(), request))
+            if len(asked) <= lost:
+                await Future()  # never done
+            return answer(request, response)
+
+        # reentrant: an unanswered request must not hold up the node's other callbacks
+        self.node.create_service(srv_type, name, serve, callback_group=ReentrantCallbackGroup())
+        return asked
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture
+def graph(ros_domain: int, monkeypatch: pytest.MonkeyPatch) -> Iterator[Graph]:
+    """A test node on the same private domain as ``ros_env``, localhost discovery only."""
+    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    monkeypatch.setenv('ROS_DOMAIN_ID', str(ros_domain))
+    g = Graph(ros_domain)
+    yield g
+    g.close()
+
+
 class UpProcess:
     """A running `scripts/ginko up` and what it printed."""
 

@@ -1,10 +1,10 @@
-"""Fixtures for the bag tests: bags written offline, and a recorder process with a test graph."""
+"""Fixtures for the bag tests: bags written offline, and a recorder process (the test graph
+node is ``graph`` of test/conftest.py)."""
 from __future__ import annotations
 
 import os
 import signal
 import subprocess
-import time
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
@@ -58,44 +58,6 @@ def start_recorder(ros_env: dict[str, str], python: str,
             process.popen.wait(timeout=10)
 
 
-class Graph:
-    """An in-test rclpy node on a private context and the test's domain."""
-
-    def __init__(self, domain: int) -> None:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node('ginko_bag_test_graph', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-
-    def spin_until(self, condition: Callable[[], bool], timeout: float, what: str) -> None:
-        """Spin until ``condition()``; fail the test with ``what`` after ``timeout`` s."""
-        deadline = time.monotonic() + timeout
-        while not condition():
-            if time.monotonic() > deadline:
-                pytest.fail(f'timed out after {timeout} s waiting for {what}')
-            self.executor.spin_once(timeout_sec=0.02)
-
-    def close(self) -> None:
-        import rclpy
-
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
-
-
-@pytest.fixture
-def graph(ros_domain: int, monkeypatch: pytest.MonkeyPatch) -> Iterator[Graph]:
-    """A test node on the same private domain as ``ros_env``, localhost discovery only."""
-    monkeypatch.setenv('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    monkeypatch.setenv('ROS_DOMAIN_ID', str(ros_domain))
-    g = Graph(ros_domain)
-    yield g
-    g.close()
 
 
 @pytest.fixture(scope='session')

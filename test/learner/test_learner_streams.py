@@ -2,41 +2,20 @@
 from __future__ import annotations
 
 import subprocess
-import time
 
-import rclpy
 from ginko_msgs.msg import Configuration, ExecutedAction, LearnerStatus
-from rclpy.executors import SingleThreadedExecutor
 
 from ginko_learner.learner_node import STREAM_QOS
 
 
 def test_undecodable_stream_messages_are_logged_and_the_rest_is_learned(ros_env, python,
-                                                                         tmp_path):
+                                                                         tmp_path, graph):
     log = tmp_path / 'learner.log'
-    with log.open('w') as out:
-        learner = subprocess.Popen([python, '-m', 'ginko_learner.learner_node', '--ros-args',
-                                    '-p', 'publish_period:=0.05'],
-                                   env=ros_env, stdout=out, stderr=subprocess.STDOUT)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
-    node = rclpy.create_node('learner_stream_test', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    statuses: list[LearnerStatus] = []
-    node.create_subscription(LearnerStatus, '/ginko/learner/status', statuses.append, 10)
-    configs = node.create_publisher(Configuration, '/ginko/configuration', STREAM_QOS)
-    executed = node.create_publisher(ExecutedAction, '/ginko/executed_action', STREAM_QOS)
-
-    def spin_until(predicate, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while not predicate() and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-        return predicate()
-
+    learner = _start_learner(ros_env, python, log)
+    statuses, configs, executed = _learner_topics(graph)
     try:
-        assert spin_until(lambda: configs.get_subscription_count() > 0
-                          and executed.get_subscription_count() > 0 and statuses, 20.0)
+        assert graph.spin_until(lambda: configs.get_subscription_count() > 0
+                                and executed.get_subscription_count() > 0 and statuses, 20.0)
         for garbage in (b'\x00\x01\x00\x00', b'\x00\x01\x00\x00' + b'\xff' * 40, b'\x07' * 64):
             configs.publish(garbage)
             executed.publish(garbage)
@@ -48,13 +27,10 @@ def test_undecodable_stream_messages_are_logged_and_the_rest_is_learned(ros_env,
             configs.publish(Configuration(step=step, names=['x', 'y'], values=[x, 1.0]))
             executed.publish(ExecutedAction(step=step, action='move_right', success=True,
                                             source='test', command_id=step))
-        assert spin_until(lambda: statuses and statuses[-1].experiences == 5, 20.0), \
+        assert graph.spin_until(lambda: statuses and statuses[-1].experiences == 5, 20.0), \
             statuses[-1] if statuses else 'no status'
         assert learner.poll() is None
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
         learner.terminate()
         learner.wait(timeout=10)
     text = log.read_text()
@@ -63,65 +39,51 @@ def test_undecodable_stream_messages_are_logged_and_the_rest_is_learned(ros_env,
     assert 'Traceback' not in text
 
 
-def test_a_lost_seeding_answer_is_asked_again(ros_env, python, tmp_path):
+def _start_learner(ros_env, python, log) -> subprocess.Popen:
+    with log.open('w') as out:
+        return subprocess.Popen([python, '-m', 'ginko_learner.learner_node', '--ros-args',
+                                 '-p', 'publish_period:=0.05'],
+                                env=ros_env, stdout=out, stderr=subprocess.STDOUT)
+
+
+def _learner_topics(graph):
+    """The learner's status as it comes, and publishers of its two streams."""
+    statuses: list[LearnerStatus] = []
+    graph.node.create_subscription(LearnerStatus, '/ginko/learner/status', statuses.append, 10)
+    configs = graph.node.create_publisher(Configuration, '/ginko/configuration', STREAM_QOS)
+    executed = graph.node.create_publisher(ExecutedAction, '/ginko/executed_action', STREAM_QOS)
+    return statuses, configs, executed
+
+
+def test_a_lost_seeding_answer_is_asked_again(ros_env, python, tmp_path, graph):
     """The learner asks the simulator for its configuration at start (the stream's first one may
     precede the match); when that answer is lost it asks again, and learns the first step."""
-    from rclpy.callback_groups import ReentrantCallbackGroup
-    from rclpy.task import Future
-
     from ginko_msgs.srv import GetWorld
 
-    log = tmp_path / 'learner.log'
-    with log.open('w') as out:
-        learner = subprocess.Popen([python, '-m', 'ginko_learner.learner_node', '--ros-args',
-                                    '-p', 'publish_period:=0.05'],
-                                   env=ros_env, stdout=out, stderr=subprocess.STDOUT)
-    context = rclpy.Context()
-    rclpy.init(context=context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
-    node = rclpy.create_node('learner_seed_test', context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    asked: list[float] = []
-
-    async def get_world(request, response):
-        asked.append(time.monotonic())
-        if len(asked) == 1:
-            await Future()  # the first answer is lost
+    def world(request, response):
         response.success = True
         response.sensor_names = ['x', 'y']
         response.configuration = Configuration(step=0, names=['x', 'y'], values=[1.0, 1.0])
         return response
 
-    node.create_service(GetWorld, '/ginko/sim/get_world', get_world,
-                        callback_group=ReentrantCallbackGroup())
-    statuses: list[LearnerStatus] = []
-    node.create_subscription(LearnerStatus, '/ginko/learner/status', statuses.append, 10)
-    configs = node.create_publisher(Configuration, '/ginko/configuration', STREAM_QOS)
-    executed = node.create_publisher(ExecutedAction, '/ginko/executed_action', STREAM_QOS)
-
-    def spin_until(predicate, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while not predicate() and time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-        return predicate()
-
+    asked = graph.lossy_service(GetWorld, '/ginko/sim/get_world', world)
+    statuses, configs, executed = _learner_topics(graph)
+    log = tmp_path / 'learner.log'
+    learner = _start_learner(ros_env, python, log)
     try:
-        assert spin_until(lambda: len(asked) >= 2, 20.0), asked
-        assert asked[1] - asked[0] >= 1.0  # asked again after waiting, not at once
-        assert spin_until(lambda: configs.get_subscription_count() > 0
-                          and executed.get_subscription_count() > 0, 20.0)
-        spin_until(lambda: False, 0.5)  # the second answer reaches the learner
+        assert graph.spin_until(lambda: len(asked) >= 2, 20.0), asked
+        assert asked[1][0] - asked[0][0] >= 1.0  # asked again after waiting, not at once
+        assert graph.spin_until(lambda: configs.get_subscription_count() > 0
+                                and executed.get_subscription_count() > 0, 20.0)
+        graph.spin_until(lambda: False, 0.5)  # the second answer reaches the learner
         # only step 1 is streamed: its experience needs the seeded configuration of step 0
         configs.publish(Configuration(step=1, names=['x', 'y'], values=[1.2, 1.0]))
         executed.publish(ExecutedAction(step=1, action='move_right', success=True,
                                         source='test', command_id=1))
-        assert spin_until(lambda: statuses and statuses[-1].experiences == 1, 20.0), \
+        assert graph.spin_until(lambda: statuses and statuses[-1].experiences == 1, 20.0), \
             statuses[-1] if statuses else 'no status'
         assert len(asked) == 2
     finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=context)
         learner.terminate()
         learner.wait(timeout=10)
     assert 'Traceback' not in log.read_text()

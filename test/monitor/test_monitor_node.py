@@ -6,12 +6,8 @@ import subprocess
 import time
 
 import pytest
-import rclpy
 from ginko_msgs.msg import ActivePlan, Box, Configuration, MonitorEvent, PlanStep
 from ginko_msgs.srv import Plan
-from rclpy.callback_groups import ReentrantCallbackGroup
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.task import Future
 
 from ginko_monitor.monitor_node import LATCHED_QOS, PATCH_TIMEOUT, PATCH_TRIES, STREAM_QOS
 
@@ -20,40 +16,36 @@ GOAL = Box(lower=[4.0, 0.0], upper=[5.0, 2.0])
 
 
 class Harness:
-    """monitor_node in a process of its own, and this test's node talking to it."""
+    """monitor_node in a process of its own, and the test's graph node talking to it."""
 
-    def __init__(self, ros_env, python, log, answers: list[bool] | None) -> None:
-        """``answers``: per /ginko/plan request, whether this test's planner answers it
-        (None: no planner at all)."""
+    def __init__(self, ros_env, python, log, graph, lost: int | None) -> None:
+        """``lost``: how many /ginko/plan requests this test's planner leaves unanswered before
+        it answers (None: no planner at all)."""
         self.log = log
+        self.graph = graph
+        self.spin_until = graph.spin_until
         with log.open('w') as out:
             self.proc = subprocess.Popen([python, '-m', 'ginko_monitor.monitor_node'],
                                          env=ros_env, stdout=out, stderr=subprocess.STDOUT)
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, domain_id=int(ros_env['ROS_DOMAIN_ID']))
-        self.node = rclpy.create_node('monitor_node_test', context=self.context)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        node = graph.node
         self.events: list[MonitorEvent] = []
         self.patches: list[ActivePlan] = []
-        self.requests: list[Plan.Request] = []
-        self.node.create_subscription(MonitorEvent, '/ginko/monitor/events', self.events.append,
-                                      100)
-        self.node.create_subscription(ActivePlan, '/ginko/monitor/patch_plan',
-                                      self.patches.append, LATCHED_QOS)
-        self.plans = self.node.create_publisher(ActivePlan, '/ginko/active_plan', LATCHED_QOS)
-        self.configs = self.node.create_publisher(Configuration, '/ginko/configuration',
-                                                  STREAM_QOS)
-        self.answers = answers
-        if answers is not None:
-            # reentrant: a request left unanswered must not hold up this node's other callbacks
-            self.node.create_service(Plan, '/ginko/plan', self._plan,
-                                     callback_group=ReentrantCallbackGroup())
+        self.arrivals: list = []  # every /ginko/plan request, answered or not
+        node.create_subscription(MonitorEvent, '/ginko/monitor/events', self.events.append, 100)
+        node.create_subscription(ActivePlan, '/ginko/monitor/patch_plan', self.patches.append,
+                                 LATCHED_QOS)
+        self.plans = node.create_publisher(ActivePlan, '/ginko/active_plan', LATCHED_QOS)
+        self.configs = node.create_publisher(Configuration, '/ginko/configuration', STREAM_QOS)
+        self.planner = lost is not None
+        if self.planner:
+            self.arrivals = graph.lossy_service(Plan, '/ginko/plan', self._plan, lost=lost)
 
-    async def _plan(self, request, response):
-        self.requests.append(request)
-        if not self.answers[min(len(self.requests), len(self.answers)) - 1]:
-            await Future()  # never done: this answer is lost
+    @property
+    def requests(self) -> list[Plan.Request]:
+        return [request for _, request in self.arrivals]
+
+    @staticmethod
+    def _plan(request, response):
         response.success = True
         response.message = '1-step plan'
         response.steps = [PlanStep(action='move_down', oqb=Box(lower=[0.0, 0.0],
@@ -61,17 +53,11 @@ class Harness:
                                    expected_behaviour=[0, -1], next_region=OQB)]
         return response
 
-    def spin_until(self, predicate, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while not predicate() and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.05)
-        return predicate()
-
     def leave_the_oqb_early(self) -> None:
         """Start a one-step plan and leave its OQB upwards, short of its next region."""
         assert self.spin_until(lambda: self.configs.get_subscription_count() > 0
                                and self.plans.get_subscription_count() > 0, 20.0)
-        if self.answers is not None:
+        if self.planner:
             # the monitor must see the planner's service before it needs it
             time.sleep(1.0)
         plan = ActivePlan(plan_id=7, revision=0, goal=GOAL, index=0, active=True,
@@ -86,17 +72,14 @@ class Harness:
         return [e.kind for e in self.events]
 
     def close(self) -> str:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        rclpy.shutdown(context=self.context)
         self.proc.terminate()
         self.proc.wait(timeout=10)
         return self.log.read_text()
 
 
 @pytest.fixture
-def harness(ros_env, python, tmp_path, request):
-    h = Harness(ros_env, python, tmp_path / 'monitor.log', request.param)
+def harness(ros_env, python, tmp_path, graph, request):
+    h = Harness(ros_env, python, tmp_path / 'monitor.log', graph, request.param)
     yield h
     assert 'Traceback' not in h.close()
 
@@ -110,7 +93,7 @@ def test_without_a_planner_the_premature_exit_fails_the_plan_saying_why(harness)
     assert harness.patches == []
 
 
-@pytest.mark.parametrize('harness', [[False, True]], indirect=True)
+@pytest.mark.parametrize('harness', [1], indirect=True)
 def test_a_lost_answer_is_asked_again_and_the_patch_published(harness):
     harness.leave_the_oqb_early()
     assert harness.spin_until(lambda: harness.patches, 20.0), harness.kinds()
@@ -124,7 +107,7 @@ def test_a_lost_answer_is_asked_again_and_the_patch_published(harness):
     assert 'asked 2 times' in harness.events[harness.kinds().index('patch_plan')].message
 
 
-@pytest.mark.parametrize('harness', [[False]], indirect=True)
+@pytest.mark.parametrize('harness', [10 ** 6], indirect=True)
 def test_a_planner_that_never_answers_fails_the_plan_after_the_last_try(harness):
     harness.leave_the_oqb_early()
     timeout = PATCH_TIMEOUT * PATCH_TRIES + 15.0
