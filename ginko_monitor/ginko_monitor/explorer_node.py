@@ -23,6 +23,7 @@ from std_msgs.msg import String
 
 from ginko_learner.streams import UndecodableLog
 from ginko_monitor.explorer import Wanderer
+from ginko_sim.calls import call_idempotent
 from ginko_sim.cdr import CdrError, CommandEncoder, ExecutedFields, decode_executed
 
 try:
@@ -109,14 +110,7 @@ def wander(node: ExplorerNode, executor, steps: int) -> int:
     if not node._world.wait_for_service(timeout_sec=30.0):
         node.get_logger().error('no simulator: /ginko/sim/get_world does not answer')
         return 1
-    world = None
-    deadline = time.monotonic() + 30.0
-    while world is None and time.monotonic() < deadline and rclpy.ok():
-        future = node._world.call_async(GetWorld.Request())
-        if _spin_until(executor, future.done, 2.0):
-            world = future.result()
-        else:
-            node._world.remove_pending_request(future)  # the answer was lost: ask again
+    world = call_idempotent(executor, node._world, GetWorld.Request(), 30.0, retry_every=2.0)
     if world is None or not world.success:
         node.get_logger().error('the simulator did not describe its world')
         return 1

@@ -14,8 +14,8 @@ from ginko_msgs.msg import ActionCommand, Configuration, ExecutedAction
 from ginko_msgs.srv import ExecuteAction, GetWorld, Reset
 from rclpy.executors import Executor
 from rclpy.node import Node
-from rclpy.task import Future
 
+from ginko_sim.calls import call_idempotent
 from ginko_sim.errors import GinkoSimError
 from ginko_sim.sim_node import (ACTION_COMMAND_TOPIC, CONFIGURATION_TOPIC, EXECUTE_SERVICE,
                                 EXECUTED_ACTION_TOPIC, GET_WORLD_SERVICE, RESET_SERVICE,
@@ -166,19 +166,10 @@ class SimClient:
         Right after discovery a server may answer before it has matched the client's response
         reader and DDS drops that response; resending is the usual remedy.
         """
-        deadline = time.monotonic() + self._timeout
-        while True:
-            future: Future = client.call_async(request)
-            attempt_end = min(deadline, time.monotonic() + _RETRY_SEC) if retry else deadline
-            while not future.done() and time.monotonic() < attempt_end:
-                self._executor.spin_once(timeout_sec=0.05)
-            if future.done():
-                break
-            client.remove_pending_request(future)
-            if time.monotonic() >= deadline:
-                raise SimTimeoutError(f'no answer from {client.srv_name} within '
-                                      f'{self._timeout} s')
-        response = future.result()
+        response = call_idempotent(self._executor, client, request, self._timeout,
+                                   _RETRY_SEC if retry else self._timeout)
+        if response is None:
+            raise SimTimeoutError(f'no answer from {client.srv_name} within {self._timeout} s')
         configuration = getattr(response, 'configuration', None)
         if configuration is not None and configuration.step > self.last_step:
             self.last_step = configuration.step
