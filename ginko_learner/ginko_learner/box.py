@@ -23,6 +23,13 @@ import numpy as np
 from ginko_learner.errors import DimensionMismatchError, InvalidBoxError
 
 
+def _valid(lower: tuple[float, ...], upper: tuple[float, ...]) -> bool:
+    """Whether float bounds make a box: as many of each, at least one, lower <= upper (NaN
+    fails), and neither side empty at infinity."""
+    return bool(lower) and len(lower) == len(upper) and all(map(operator.le, lower, upper)) \
+        and math.inf not in lower and -math.inf not in upper
+
+
 @dataclass(frozen=True)
 class Box:
     """An immutable axis-aligned box; bounds are tuples of floats, infinities allowed."""
@@ -35,10 +42,8 @@ class Box:
         upper = tuple(map(float, self.upper))
         object.__setattr__(self, 'lower', lower)
         object.__setattr__(self, 'upper', upper)
-        if lower and len(lower) == len(upper) and all(
-                lo <= hi and lo != math.inf and hi != -math.inf
-                for lo, hi in zip(lower, upper)):
-            return  # valid (NaN fails lo <= hi): boxes are made in every plan and fit
+        if _valid(lower, upper):
+            return  # boxes are made in every plan and fit: the messages below only on error
         if len(lower) != len(upper):
             raise InvalidBoxError(
                 f'box bounds have different lengths: {len(lower)} lower, {len(upper)} upper')
@@ -60,8 +65,7 @@ class Box:
         Raises:
             InvalidBoxError: as the constructor does.
         """
-        if lower and len(lower) == len(upper) and all(map(operator.le, lower, upper)) and \
-                math.inf not in lower and -math.inf not in upper:  # NaN fails <=
+        if _valid(lower, upper):
             box = object.__new__(cls)
             object.__setattr__(box, 'lower', lower)
             object.__setattr__(box, 'upper', upper)

@@ -1296,9 +1296,7 @@ def _search_goal_tree(pm: PlanningModel, s: np.ndarray, goal: Box, max_depth: in
         return _native_search(pm, s, goal, key, max_depth, max_nodes)
     if tree is None:
         tree = _GoalTree(goal)
-        if len(pm._trees) >= _GOAL_TREES:
-            pm._trees.pop(next(iter(pm._trees)))
-    pm._trees[key] = tree  # most recently used last
+    _keep_tree(pm, key, tree)
     if tree.levels is None:
         _levels(tree)
     nodes = tree.nodes
@@ -1340,6 +1338,13 @@ _NATIVE_STATUS = ('found', 'exhausted', 'depth limit', 'node limit')
 _NATIVE_MOST = 2 ** 62  # limits beyond a C long mean "no limit" alike
 
 
+def _keep_tree(pm: PlanningModel, key: tuple[object, ...], tree: _GoalTree) -> None:
+    """Keep ``tree`` as the most recently used of at most ``_GOAL_TREES`` (its key popped)."""
+    if len(pm._trees) >= _GOAL_TREES:
+        pm._trees.pop(next(iter(pm._trees)))
+    pm._trees[key] = tree
+
+
 def _native_search(pm: PlanningModel, s: np.ndarray, goal: Box, key: tuple[object, ...],
                    max_depth: int, max_nodes: int) -> tuple[_Found | None, _Subgoals, int, bool]:
     """``_search_goal_tree`` by ``_oqb_native``: its result, and the tree kept for other starts.
@@ -1362,9 +1367,7 @@ def _native_search(pm: PlanningModel, s: np.ndarray, goal: Box, key: tuple[objec
     tree.nodes = nodes
     tree.levels = None  # made from the parents when the tree is reused (_levels)
     tree.exhausted = outcome == 'exhausted'
-    if len(pm._trees) >= _GOAL_TREES:
-        pm._trees.pop(next(iter(pm._trees)))
-    pm._trees[key] = tree
+    _keep_tree(pm, key, tree)
     if outcome == 'node limit':
         raise NoPlanError(
             f'node limit {max_nodes} reached after expanding {expanded} subgoals without '
