@@ -1,4 +1,6 @@
-"""The explorer: the paper's random wander, "random actions held for random durations".
+"""The explorer: the paper's robot "set to wander randomly" (section 5).
+
+How it wanders is ours: random actions held for random durations (1..max_hold steps).
 
 When no plan exists or plans keep failing, GINKO explores and learns from what happens (paper,
 sections 1 and 5). The wanderer is seeded with a numpy Generator, so a run is reproducible:

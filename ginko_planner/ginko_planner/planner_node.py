@@ -66,12 +66,12 @@ class PlannerNode(Node):
             description='most subgoal regions one search expands',
             integer_range=[IntegerRange(from_value=1, to_value=10_000_000, step=1)]))
         self.declare_parameter('cost', 'steps', ParameterDescriptor(
-            description='steps (fewest plan steps, the paper) or expected_steps '
-                        '(fewest action steps, from the regions\' mean change)'))
+            description='steps (fewest plan steps; ours, the paper names no cost) or '
+                        'expected_steps (fewest action steps, from the regions\' mean change)'))
         self.declare_parameter('optimistic', True, ParameterDescriptor(
             description='when the model has no plan, plan where it has no evidence with the '
-                        'actions\' nominal behaviours (the paper\'s liberal default); false: '
-                        'plan on the model only'))
+                        'actions\' nominal behaviours (ours); false: plan on the model only, as '
+                        'the paper does'))
         self.declare_parameter('max_steps', 4000, ParameterDescriptor(
             description='most action steps of one navigation when the goal says 0',
             integer_range=[IntegerRange(from_value=1, to_value=100_000_000, step=1)]))

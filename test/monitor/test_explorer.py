@@ -1,4 +1,8 @@
-"""The random wander: random actions held for random durations, reproducible for a seed."""
+"""The random wander, reproducible for a seed.
+
+The paper only says the robot was "set to wander randomly"; actions held for random durations
+are ours.
+"""
 from __future__ import annotations
 
 import itertools

@@ -5,7 +5,8 @@ next split, to infinity at the edge of its data, so data under one obstacle may 
 across all of space, and no task that avoids the place ever corrects it. When the model has no
 plan, ``plan(..., optimistic=True)`` plans on ``optimistic_model``: each learned exception to an
 action's nominal behaviour is trusted only within a margin of its data (``data_box``), and the
-nominal behaviour, the paper's "liberal" default, holds in the space no datum speaks for.
+nominal behaviour holds in the space no datum speaks for. (This is not the paper's "liberal"
+boundary, which only places a PLS split next to the negative datum.)
 Executing such a plan under the monitors tests the belief; a step the world blocks is learned
 from like any other.
 """
@@ -138,16 +139,17 @@ def optimistic_model(model: Model, nominal: Mapping[str, Behaviour], margin: flo
     of the data (paper, section 5). For a region whose behaviour is the action's nominal one
     that is the designer's default anyway; for an exception (an obstacle: "no change in forward
     position") it is a guess, and a wrong guess is never corrected when no task goes there to
-    test it: data under one obstacle can leave a wall across all of space. This reading is the
-    paper's liberal default ("all unknown configurations are positive") applied to space the
-    robot has not explored: a region whose behaviour differs from its action's ``nominal`` one
-    is trusted within its ``data_box`` grown by ``margin`` on every side (clipped to its box);
-    the rest of its box that lies in ``extent`` gets the nominal behaviour, and what lies
-    beyond ``extent`` keeps the region's behaviour (there is no evidence against it either, and
-    no way of testing a passage beyond the sensor extremes ever seen: the room's walls). A
-    region without a data_box is trusted nowhere. Regions with the nominal behaviour, and
-    actions missing from ``nominal``, stay as they are. The pieces meet only on faces, so each
-    action's regions partition the space exactly as before.
+    test it: data under one obstacle can leave a wall across all of space. This reading (ours;
+    it borrows the spirit of the paper's liberal boundary, "all unknown configurations are
+    positive", but the paper applies that only to where a PLS split is placed) assumes the
+    nominal behaviour in space the robot has not explored: a region whose behaviour differs
+    from its action's ``nominal`` one is trusted within its ``data_box`` grown by ``margin`` on
+    every side (clipped to its box); the rest of its box that lies in ``extent`` gets the
+    nominal behaviour, and what lies beyond ``extent`` keeps the region's behaviour (there is
+    no evidence against it either, and no way of testing a passage beyond the sensor extremes
+    ever seen: the room's walls). A region without a data_box is trusted nowhere. Regions with
+    the nominal behaviour, and actions missing from ``nominal``, stay as they are. The pieces
+    meet only on faces, so each action's regions partition the space exactly as before.
 
     The trusted part keeps the region's id and statistics; the other pieces get new ids above
     every id of the model (unique over all actions, in a fixed order) and no data; nominal

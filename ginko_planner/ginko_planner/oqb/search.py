@@ -2,8 +2,9 @@
 
 "The search for a plan is characterized by a subgoal region (initially the goal region), a
 function that returns the OQBs of the subgoal region for each action, and a stopping
-criterion." Breadth-first order makes the plan with the fewest steps win (``cost='steps'``, the
-paper; ``_search_goal_tree``, with a compiled twin in ``ginko_planner.oqb.native``); for more
+criterion." The paper names no search order and no cost; ours: breadth-first order makes the
+plan with the fewest steps win (``cost='steps'``; ``_search_goal_tree``, with a compiled twin
+in ``ginko_planner.oqb.native``); for more
 than two sensors an A* order finds plans as short (``_search_fewest_steps``, ours);
 ``'expected_steps'`` is the quantitative extension the paper's closing section asks for
 (``_search_expected_steps``, ours). ``validate_plan`` checks a plan against the model it was
