@@ -16,12 +16,21 @@ run a second time placed by the OS, so both placements stand beside their peers.
 times the loop only (from the first message to the last answer): start-up and discovery are
 left out, and the explorer process's whole time is printed apart.
 
+The limit the graph is judged against (issue 16, item 4) is the best bare lock-step rclpy can do
+under the same conditions: the ping-pong with messages and with raw (serialized) publish and
+subscribe at both ends, as the graph's pair moves raw CDR, each unplaced and placed as the graph
+(the pair on the graph's lock-step core); the graph and the peers alternate in ``--rounds``
+rounds and every figure is the median over the rounds. Followed ping-pongs are shown beside
+but never taken as the limit (they carry the graph's extra readers).
+
 Run: scripts/ginko env-wrapped python, e.g. `eval "$(scripts/ginko env)"; python bench/graph_rate.py`
 Last line: one JSON object with graph_steps_per_s, inproc_steps_per_s, pingpong_steps_per_s,
-pingpong_single_steps_per_s, pingpong_followed_steps_per_s, ratio_to_limit (graph over the
-EventsExecutor ping-pong) and ratio_to_followed (graph over the followed ping-pong); with a
-placed graph also pingpong_followed_placed_steps_per_s, graph_unplaced_steps_per_s and
-graph_cpus.
+pingpong_raw_steps_per_s, pingpong_single_steps_per_s, pingpong_followed_steps_per_s,
+ratio_to_limit (graph over the unplaced message ping-pong, the earlier figure),
+ratio_to_best_limit (graph over the best bare ping-pong, best_limit names it) and
+ratio_to_followed; with a placed graph also pingpong_placed_steps_per_s,
+pingpong_raw_placed_steps_per_s, pingpong_followed_placed_steps_per_s,
+graph_unplaced_steps_per_s, ratio_unplaced_to_best_limit and graph_cpus.
 """
 from __future__ import annotations
 
@@ -45,6 +54,8 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import UInt64
 role, steps, kind = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 followers = int(sys.argv[4]) if len(sys.argv) > 4 else 0
+raw = kind.endswith('_raw')  # serialized publish and subscribe at both ends, as the graph's pair
+kind = kind[:-4] if raw else kind
 rclpy.init()
 node = Node('pp_' + role)
 if kind == 'events':
@@ -77,7 +88,7 @@ if role == 'follow':
         pass
 elif role == 'pong':
     pub = node.create_publisher(UInt64, '/pp/pong', qos)
-    node.create_subscription(UInt64, '/pp/ping', lambda m: pub.publish(m), qos)
+    node.create_subscription(UInt64, '/pp/ping', lambda m: pub.publish(m), qos, raw=raw)
     print('ready', flush=True)
     try:
         while rclpy.ok():
@@ -87,7 +98,11 @@ elif role == 'pong':
 else:
     got = [0]
     pub = node.create_publisher(UInt64, '/pp/ping', qos)
-    node.create_subscription(UInt64, '/pp/pong', lambda m: got.__setitem__(0, m.data), qos)
+    if raw:  # CDR of a UInt64: a 4-byte encapsulation header, then the value little-endian
+        node.create_subscription(UInt64, '/pp/pong', lambda b: got.__setitem__(
+            0, int.from_bytes(b[4:12], 'little')), qos, raw=True)
+    else:
+        node.create_subscription(UInt64, '/pp/pong', lambda m: got.__setitem__(0, m.data), qos)
     while (pub.get_subscription_count() < 1 + followers or node.count_publishers('/pp/pong') == 0
            or node.count_subscribers('/pp/pong') < 1 + followers):
         executor.spin_once(timeout_sec=0.05)
@@ -95,8 +110,11 @@ else:
     msg = UInt64()
     t = time.perf_counter()
     for i in range(1, steps + 1):
-        msg.data = i
-        pub.publish(msg)
+        if raw:
+            pub.publish(b'\x00\x01\x00\x00' + i.to_bytes(8, 'little'))
+        else:
+            msg.data = i
+            pub.publish(msg)
         while got[0] != i:
             executor.spin_once(timeout_sec=1.0)
     print(steps / (time.perf_counter() - t), flush=True)
@@ -195,11 +213,19 @@ def graph(steps: int, seed: int, domain: int, record: bool, cpu_affinity: str = 
             'out': str(out), 'cpus': session.cpus}
 
 
+def _median(values: list[float]) -> float:
+    ordered = sorted(values)
+    n = len(ordered)
+    return ordered[n // 2] if n % 2 else 0.5 * (ordered[n // 2 - 1] + ordered[n // 2])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--steps', type=int, default=20000)
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--domain', type=int, default=230)
+    parser.add_argument('--rounds', type=int, default=2,
+                        help='rounds of graph and peers, alternating which goes first')
     parser.add_argument('--no-record', action='store_true')
     parser.add_argument('--cpu-affinity', choices=('auto', 'lockstep', 'off'), default='auto',
                         help="the graph's placement, as scripts/ginko run's option (default "
@@ -207,55 +233,104 @@ def main() -> None:
     args = parser.parse_args()
     if args.steps < 1:
         parser.error(f'--steps must be at least 1, got {args.steps}')
+    if args.rounds < 1:
+        parser.error(f'--rounds must be at least 1, got {args.rounds}')
     if not 1 <= args.domain <= 232:  # the ping-pongs run on the domain below the graph's
         parser.error(f'--domain must be 1..232 (Fast DDS limit; the ping-pongs use the one '
                      f'below), got {args.domain}')
-    pp = pingpong(args.steps, args.domain - 1, 'events')
-    pp_single = pingpong(args.steps, args.domain - 1, 'single')
-    pp_followed = pingpong(args.steps, args.domain - 1, 'events', followers=3)
-    ip = inproc(args.steps, args.seed)
-    g = graph(args.steps, args.seed, args.domain, not args.no_record, args.cpu_affinity)
-    nodes = 'GINKO graph'
-    rows = [('bare rclpy ping-pong, 2 processes, EventsExecutor (limit)', pp),
-            ('bare rclpy ping-pong, SingleThreadedExecutor', pp_single),
-            ('EventsExecutor ping-pong + 3 passive followers (as the graph)', pp_followed)]
-    placed = g['cpus']
-    figures = {}
+    record = not args.no_record
+    ppd = args.domain - 1
+    from ginko_commander.session import lockstep_cpus  # the placement GinkoSession gives
+    placed = lockstep_cpus(args.cpu_affinity, os.sched_getaffinity(0))
+    pair = rest = None
     if placed is not None:
         pair, rest = (','.join(map(str, sorted(c))) for c in placed)
-        pp_placed = pingpong(args.steps, args.domain - 1, 'events', followers=3, cpus=placed)
-        unplaced = graph(args.steps, args.seed, args.domain, not args.no_record, 'off')
-        rows += [(f'  the same, pair on core {pair}, followers on {rest} (as the graph)',
-                  pp_placed),
-                 (f'{nodes}: pair on core {pair}, followers on {rest} '
-                  f'(--cpu-affinity {args.cpu_affinity})', g['steps_per_s']),
-                 ('  the same graph placed by the OS (--cpu-affinity off)',
-                  unplaced['steps_per_s'])]
-        figures = {'pingpong_followed_placed_steps_per_s': round(pp_placed, 1),
-                   'graph_unplaced_steps_per_s': round(unplaced['steps_per_s'], 1),
+    peers = {  # name -> a thunk measuring it
+        'pp_events': ('bare ping-pong, EventsExecutor, messages (the earlier limit)',
+                      lambda: pingpong(args.steps, ppd, 'events')),
+        'pp_events_raw': ('bare ping-pong, EventsExecutor, raw CDR at both ends',
+                          lambda: pingpong(args.steps, ppd, 'events_raw')),
+        'pp_single': ('bare ping-pong, SingleThreadedExecutor, messages',
+                      lambda: pingpong(args.steps, ppd, 'single')),
+        'pp_followed': ('EventsExecutor ping-pong + 3 passive followers, messages',
+                        lambda: pingpong(args.steps, ppd, 'events', followers=3)),
+    }
+    if placed is not None:
+        peers.update({
+            'pp_events_placed': (f'bare ping-pong, EventsExecutor, messages, pair on core {pair}',
+                                 lambda: pingpong(args.steps, ppd, 'events', cpus=placed)),
+            'pp_events_raw_placed': (f'bare ping-pong, EventsExecutor, raw CDR, pair on core '
+                                     f'{pair} (as the graph)',
+                                     lambda: pingpong(args.steps, ppd, 'events_raw',
+                                                      cpus=placed)),
+            'pp_followed_placed': (f'  + 3 passive followers on {rest} (as the graph)',
+                                   lambda: pingpong(args.steps, ppd, 'events', followers=3,
+                                                    cpus=placed)),
+        })
+    graphs = {'graph': (f'GINKO graph (--cpu-affinity {args.cpu_affinity}'
+                        + (f': pair on core {pair}, followers on {rest})' if placed else ')'),
+                        lambda: graph(args.steps, args.seed, args.domain, record,
+                                      args.cpu_affinity))}
+    if placed is not None:
+        graphs['graph_unplaced'] = ('GINKO graph placed by the OS (--cpu-affinity off)',
+                                    lambda: graph(args.steps, args.seed, args.domain, record,
+                                                  'off'))
+    rates: dict[str, list[float]] = {key: [] for key in [*peers, *graphs]}
+    last_graph = None
+    for k in range(args.rounds):
+        order = ([*graphs, *peers] if k % 2 else [*peers, *graphs])
+        for key in order:
+            if key in graphs:
+                result = graphs[key][1]()
+                rates[key].append(result['steps_per_s'])
+                if key == 'graph':
+                    last_graph = result
+            else:
+                rates[key].append(peers[key][1]())
+    ip = inproc(args.steps, args.seed)
+    med = {key: _median(values) for key, values in rates.items()}
+    best_key = max(peers, key=lambda key: med[key] if 'followed' not in key else -1.0)
+    best = med[best_key]
+    g = med['graph']
+    print(f'{args.steps} lock-step steps, seed {args.seed}, {args.rounds} rounds alternating '
+          f'graph and peers; the graph: explorer <-> sim, followed by learner, monitor, '
+          f'planner' + (', recorder' if record else '') + '; each figure times the loop only '
+          '(start-up and discovery excluded); medians over the rounds [range]')
+    names = {**{k: v[0] for k, v in peers.items()}, **{k: v[0] for k, v in graphs.items()}}
+    width = max(len(name) for name in names.values())
+    print(f'{"what":<{width}} {"steps/s":>9} {"range":>17} {"vs best":>8}')
+    for key, name in names.items():
+        lo, hi = min(rates[key]), max(rates[key])
+        mark = '  <- best bare limit' if key == best_key else ''
+        print(f'{name:<{width}} {med[key]:>9.0f} {f"[{lo:.0f}, {hi:.0f}]":>17} '
+              f'{med[key] / best:>7.2f}x{mark}')
+    print(f'{"pure modules in one process":<{width}} {ip:>9.0f}')
+    print(f'target: the graph at least half of the best bare lock-step ping-pong: '
+          f'{g / best:.2f} ({"met" if g / best >= 0.5 else "MISSED"})')
+    print(f'explorer process {last_graph["process_s"]:.1f} s in all, of which the timed wander '
+          f'{last_graph["wander_s"]:.1f} s (the rest: its start-up and discovery); learner '
+          f'acknowledged {last_graph["learned"]} of {args.steps} experiences '
+          f'{last_graph["learner_caught_up_s"] - last_graph["wander_s"]:.2f} s after the end')
+    figures = {}
+    if placed is not None:
+        figures = {'pingpong_followed_placed_steps_per_s': round(med['pp_followed_placed'], 1),
+                   'pingpong_placed_steps_per_s': round(med['pp_events_placed'], 1),
+                   'pingpong_raw_placed_steps_per_s': round(med['pp_events_raw_placed'], 1),
+                   'graph_unplaced_steps_per_s': round(med['graph_unplaced'], 1),
+                   'ratio_unplaced_to_best_limit': round(med['graph_unplaced'] / best, 3),
                    'graph_cpus': [sorted(c) for c in placed]}
-    else:
-        rows.append((nodes + ' (placed by the OS)', g['steps_per_s']))
-    rows.append(('pure modules in one process', ip))
-    print(f'{args.steps} lock-step steps, seed {args.seed}; the graph: explorer <-> sim, '
-          f'followed by learner, monitor, planner' + ('' if args.no_record else ', recorder'))
-    width = max(len(name) for name, _ in rows)
-    print(f'{"what":<{width}} {"steps/s":>10} {"vs limit":>9}')
-    for name, rate in rows:
-        print(f'{name:<{width}} {rate:>10.0f} {rate / pp:>8.2f}x')
-    print(f'explorer process {g["process_s"]:.1f} s in all, of which the timed wander '
-          f'{g["wander_s"]:.1f} s (the rest: its start-up and discovery)')
-    print(f'learner acknowledged {g["learned"]} of {args.steps} experiences '
-          f'{g["learner_caught_up_s"] - g["wander_s"]:.2f} s after the wander ended')
-    print(json.dumps({'graph_steps_per_s': round(g['steps_per_s'], 1),
+    print(json.dumps({'graph_steps_per_s': round(g, 1),
                       'inproc_steps_per_s': round(ip, 1),
-                      'pingpong_steps_per_s': round(pp, 1),
-                      'pingpong_single_steps_per_s': round(pp_single, 1),
-                      'pingpong_followed_steps_per_s': round(pp_followed, 1),
-                      'ratio_to_followed': round(g['steps_per_s'] / pp_followed, 3),
-                      'ratio_to_limit': round(g['steps_per_s'] / pp, 3),
-                      **figures, 'cpu_affinity': args.cpu_affinity,
-                      'learned': g['learned'], 'steps': args.steps}))
+                      'pingpong_steps_per_s': round(med['pp_events'], 1),
+                      'pingpong_raw_steps_per_s': round(med['pp_events_raw'], 1),
+                      'pingpong_single_steps_per_s': round(med['pp_single'], 1),
+                      'pingpong_followed_steps_per_s': round(med['pp_followed'], 1),
+                      'ratio_to_followed': round(g / med['pp_followed'], 3),
+                      'ratio_to_limit': round(g / med['pp_events'], 3),
+                      'ratio_to_best_limit': round(g / best, 3),
+                      'best_limit': best_key, 'best_limit_steps_per_s': round(best, 1),
+                      **figures, 'cpu_affinity': args.cpu_affinity, 'rounds': args.rounds,
+                      'learned': last_graph['learned'], 'steps': args.steps}))
 
 
 if __name__ == '__main__':

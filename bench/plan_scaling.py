@@ -9,10 +9,15 @@ it is blocked (all zero), as after learning obstacles. The task goes from near o
 Also the hand-written correct model of the default world (26 regions), the case /ginko/plan
 serves most.
 
-For every case: the time to build the PlanningModel (once per model version), a cold plan (on a
-fresh PlanningModel: the first request after a model change), and repeated plans on one
-PlanningModel from random starts in the start cell (requests between model changes: swept OQBs
-and, for up to two sensors, the regression from the goal are kept per PlanningModel).
+For every case, kept apart because they cost differently: the time to build the PlanningModel
+(once per model version); a cold plan (the first plan of a goal on a fresh PlanningModel: the
+first request after a model change); a new goal on a warm PlanningModel (its swept OQBs kept,
+the goal's regression not); warm plans (repeated plans to one goal from random starts in the start
+cell: swept OQBs and, for up to two sensors, the regression from the goal are kept per
+PlanningModel); and plans that fail, cold and warm: the same model without the actions that
+increase the first sensor, so no plan reaches the goal and the search runs until it is exhausted
+(what a request for an unreachable goal costs). Medians over the runs; cold figures over 3
+fresh models.
 The last line is one JSON object with all figures; ``headline`` is the 500-region, 2-sensor
 case: ``p50_ms`` of repeated plans must be <= 1 ms.
 
@@ -124,8 +129,28 @@ def repeated(pm: PlanningModel, starts, goal: Box, repeats: int, budget_s: float
     return times
 
 
+def failing(model, starts, goal: Box, repeats: int, budget_s: float) -> dict:
+    """Cold and warm times (ms) of plans that fail: no action of the model increases sensor 0."""
+    first_sensor_up = [a for a, regions in model.items()
+                       if regions and any(r.behaviour[0] > 0 for r in regions)]
+    cut = {a: r for a, r in model.items() if a not in first_sensor_up}
+    colds, reason = [], None
+    for _ in range(3):
+        fresh = PlanningModel(cut)
+        t = time.perf_counter()
+        try:
+            plan(fresh, starts[0], goal)
+            return {'fail_cold_ms': None, 'fail_warm_p50_ms': None, 'fail_reason': 'planned'}
+        except NoPlanError as err:
+            reason = err.reason
+        colds.append((time.perf_counter() - t) * 1e3)
+    warm = repeated(PlanningModel(cut), starts, goal, repeats, budget_s)
+    return {'fail_cold_ms': float(np.median(colds)), 'fail_warm_p50_ms': float(np.median(warm)),
+            'fail_reason': reason}
+
+
 def measure(model, starts, goal: Box, repeats: int, budget_s: float) -> dict:
-    """Build, cold and repeated plan times (ms) and the plan found."""
+    """Build, cold, new-goal, warm and failing plan times (ms) and the plan found."""
     builds, colds = [], []
     for _ in range(3):  # a fresh PlanningModel: what every new model version costs
         t = time.perf_counter()
@@ -139,7 +164,15 @@ def measure(model, starts, goal: Box, repeats: int, budget_s: float) -> dict:
                     'reason': err.reason, 'nodes': err.nodes_expanded,
                     'cold_ms': (time.perf_counter() - t) * 1e3}
         colds.append((time.perf_counter() - t) * 1e3)
-    times = repeated(PlanningModel(model), starts, goal, repeats, budget_s)
+    warm_pm = PlanningModel(model)
+    times = repeated(warm_pm, starts, goal, repeats, budget_s)
+    shifted = Box(tuple(lo - 0.25 for lo in goal.lower), tuple(hi - 0.25 for hi in goal.upper))
+    t = time.perf_counter()
+    try:
+        plan(warm_pm, starts[0], shifted)
+    except NoPlanError:
+        pass
+    new_goal_ms = (time.perf_counter() - t) * 1e3
     python_p50 = None
     if oqb.COMPILED_SEARCH and fresh.dim == 2:  # the peer: the Python search it mirrors
         compiled = native._oqb_native
@@ -150,8 +183,10 @@ def measure(model, starts, goal: Box, repeats: int, budget_s: float) -> dict:
         finally:
             native._oqb_native = compiled
     return {'regions': len(fresh), 'build_ms': float(np.median(builds)),
-            'cold_ms': float(np.median(colds)), 'p50_ms': float(np.median(times)),
+            'cold_ms': float(np.median(colds)), 'new_goal_ms': new_goal_ms,
+            'p50_ms': float(np.median(times)), 'warm_p50_ms': float(np.median(times)),
             'python_p50_ms': python_p50,
+            **failing(model, starts, goal, repeats, budget_s),
             'p90_ms': float(np.percentile(times, 90)), 'runs': len(times),
             'steps': len(first.steps), 'nodes': first.nodes_expanded,
             'valid': not validate_plan(model, first, starts[0], goal), 'plan': first.actions}
@@ -160,7 +195,7 @@ def measure(model, starts, goal: Box, repeats: int, budget_s: float) -> dict:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--regions', type=int, nargs='+', default=[10, 100, 500, 2000])
-    parser.add_argument('--dims', type=int, nargs='+', default=[2, 4, 8])
+    parser.add_argument('--dims', type=int, nargs='+', default=[2, 4, 6, 8])
     parser.add_argument('--repeats', type=int, default=30)
     parser.add_argument('--budget', type=float, default=2.0,
                         help='seconds of repeated plans per case at most')
@@ -179,17 +214,19 @@ def main() -> int:
                   f'{r["cold_ms"]:>8.2f}  no plan: {r["reason"]}', flush=True)
             return
         python = '' if r['python_p50_ms'] is None else f'{r["python_p50_ms"]:.3f}'
+        fail = ('' if r['fail_cold_ms'] is None
+                else f'{r["fail_cold_ms"]:.2f} / {r["fail_warm_p50_ms"]:.2f}')
         print(f'{name:>14} {dim:>2} {r["regions"]:>7} {r["build_ms"]:>9.2f} {r["cold_ms"]:>8.2f} '
-              f'{r["p50_ms"]:>7.3f} {r["p90_ms"]:>7.3f} {python:>9} {r["steps"]:>5} '
-              f'{r["nodes"]:>6} {str(r["valid"]):>5}', flush=True)
+              f'{r["new_goal_ms"]:>8.2f} {r["p50_ms"]:>7.3f} {r["p90_ms"]:>7.3f} {python:>9} '
+              f'{fail:>15} {r["steps"]:>5} {r["nodes"]:>6} {str(r["valid"]):>5}', flush=True)
 
     print(f'OQB plan time (sweep reading, cost steps); numpy {np.__version__}, '
           f'{args.blocked:.0%} of grid cells blocked, seed {args.seed}; compiled search '
           f'{"built" if oqb.COMPILED_SEARCH else "NOT BUILT"} (py p50: the same plans with the '
           'Python search, 2 sensors)')
     header = (f'{"model":>14} {"D":>2} {"regions":>7} {"build ms":>9} {"cold ms":>8} '
-              f'{"p50 ms":>7} {"p90 ms":>7} {"py p50 ms":>9} {"steps":>5} {"nodes":>6} '
-              f'{"valid":>5}')
+              f'{"new goal":>8} {"p50 ms":>7} {"p90 ms":>7} {"py p50 ms":>9} '
+              f'{"fail cold/warm":>15} {"steps":>5} {"nodes":>6} {"valid":>5}')
     print(header)
     print('-' * len(header), flush=True)
     world = default_world_model()
@@ -210,6 +247,8 @@ def main() -> int:
                      'meets_target': bool(headline and headline.get('p50_ms') is not None
                                           and headline['p50_ms'] <= 1.0)},
         'default_world_p50_ms': rows[0][2].get('p50_ms'),
+        'default_world_cold_ms': rows[0][2].get('cold_ms'),
+        'default_world_fail_cold_ms': rows[0][2].get('fail_cold_ms'),
         'cases': [{'model': name, 'dim': dim,
                    **{k: v for k, v in r.items() if k != 'plan'}} for name, dim, r in rows],
     }

@@ -10,9 +10,11 @@ Measured in one run, on the same seeded random wander:
    Configuration, repeat). Every configuration received is checked against the pure simulator
    replaying the same commands: the node must match it bit for bit.
 3. Limit: a bare ping-pong process (one Configuration back per ActionCommand, same QoS and
-   executor, no physics, no ExecutedAction) driven by the same client code.
+   executor, no physics, no ExecutedAction) driven by the same client code, once with Python
+   messages and once with raw CDR in and out, as the node takes and writes them; the better of
+   the two is the limit (``ratio_to_best_limit``, issue 16 item 4).
 
-Node and ping-pong alternate for ``--rounds`` rounds; medians are reported. Processes are
+Node and ping-pongs alternate for ``--rounds`` rounds; medians are reported. Processes are
 started here and stopped by PID with SIGTERM. Prints a table; the last line is one JSON object
 with ``pure_steps_per_s``, ``node_steps_per_s`` and ``ratio`` (node over pure), plus the
 ping-pong figure and ``node_vs_pingpong``.
@@ -40,15 +42,25 @@ from ginko_ros.qos import STREAM as STREAM_QOS
 from ginko_sim.sim_node import (ACTION_COMMAND_TOPIC, CONFIGURATION_TOPIC, EXECUTE_SERVICE,
                                 GET_WORLD_SERVICE, RESET_SERVICE, make_executor)
 
+import sys
+import time
+from ginko_ros.cdr import ConfigurationEncoder
+
+RAW = len(sys.argv) > 1 and sys.argv[1] == 'raw'  # raw CDR at both ends, as the node takes them
 rclpy.init()
 node = rclpy.create_node('ginko_sim_pong')
 msg = Configuration(names=['x', 'y'], values=[0.0, 0.0])
 pub = node.create_publisher(Configuration, CONFIGURATION_TOPIC, STREAM_QOS)
+encoder = ConfigurationEncoder(['x', 'y'], '')
 
 
 def on_command(command):
     msg.step += 1
-    pub.publish(msg)
+    if RAW:
+        pub.publish(encoder.encode(step=msg.step, values=(0.0, 0.0), episode=0,
+                                   nanoseconds=time.time_ns()))
+    else:
+        pub.publish(msg)
 
 
 def on_reset(request, response):
@@ -57,7 +69,7 @@ def on_reset(request, response):
     return response
 
 
-node.create_subscription(ActionCommand, ACTION_COMMAND_TOPIC, on_command, STREAM_QOS)
+node.create_subscription(ActionCommand, ACTION_COMMAND_TOPIC, on_command, STREAM_QOS, raw=RAW)
 node.create_service(Reset, RESET_SERVICE, on_reset)
 node.create_service(GetWorld, GET_WORLD_SERVICE, lambda request, response: response)
 node.create_service(ExecuteAction, EXECUTE_SERVICE, lambda request, response: response)
@@ -232,6 +244,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     node_rates: list[float] = []
     pong_rates: list[float] = []
+    raw_rates: list[float] = []
     exit_codes: list[int] = []
     mismatches = 0
     for round_index in range(args.rounds):
@@ -249,28 +262,33 @@ def main(argv: Sequence[str] | None = None) -> int:
         node_rates.append(rate)
         mismatches += sum(1 for got, want in zip(values, expected, strict=True)
                           if got != want)
-        pong = _start([sys.executable, '-c', PONG_CODE], env)
-        try:
-            pong_rates.append(_drive(pong, args.domain, warmup, timed, False)[0])
-        finally:
-            _stop(pong)
+        for raw, rates in ((False, pong_rates), (True, raw_rates)):
+            pong = _start([sys.executable, '-c', PONG_CODE] + (['raw'] if raw else []), env)
+            try:
+                rates.append(_drive(pong, args.domain, warmup, timed, False)[0])
+            finally:
+                _stop(pong)
 
     node_rate = statistics.median(node_rates)
     pong_rate = statistics.median(pong_rates)
+    raw_rate = statistics.median(raw_rates)
+    best = max(pong_rate, raw_rate)
     rows = [
         ('pure Simulator.step(name)', args.pure_steps, pure_api),
         ('pure Simulator.step_index(i)', args.pure_steps, pure_fast),
         ('node over ROS, lock-step', args.node_steps, node_rate),
-        ('bare ping-pong (the limit)', args.node_steps, pong_rate),
+        ('bare ping-pong, messages', args.node_steps, pong_rate),
+        ('bare ping-pong, raw CDR', args.node_steps, raw_rate),
     ]
     print(f'ginko_sim lock-step rate, world {world.name!r}, domain {args.domain}, '
           f'{args.rounds} rounds (median)')
-    print(f'{"what":<32} {"steps":>8} {"steps/s":>11} {"/ pure":>8} {"/ ping-pong":>12}')
+    print(f'{"what":<32} {"steps":>8} {"steps/s":>11} {"/ pure":>8} {"/ best pp":>10}')
     for name, steps, rate in rows:
         print(f'{name:<32} {steps:>8} {rate:>11,.0f} {rate / pure_api:>8.4f} '
-              f'{rate / pong_rate:>12.2f}')
+              f'{rate / best:>10.2f}')
     print(f'node rounds: {", ".join(f"{r:,.0f}" for r in node_rates)} steps/s; ping-pong '
-          f'rounds: {", ".join(f"{r:,.0f}" for r in pong_rates)}')
+          f'rounds: {", ".join(f"{r:,.0f}" for r in pong_rates)}; raw: '
+          f'{", ".join(f"{r:,.0f}" for r in raw_rates)}')
     print(f'node configurations equal to the pure simulator: '
           f'{args.rounds * len(timed) - mismatches}/{args.rounds * len(timed)}; '
           f'node exit codes on SIGTERM: {exit_codes}; target node >= 2,000 steps/s: '
@@ -282,6 +300,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         'pure_fast_steps_per_s': round(pure_fast, 1),
         'pingpong_steps_per_s': round(pong_rate, 1),
         'node_vs_pingpong': round(node_rate / pong_rate, 3),
+        'pingpong_raw_steps_per_s': round(raw_rate, 1),
+        'ratio_to_best_limit': round(node_rate / best, 3),
         'world': world.name,
         'node_steps': args.node_steps,
         'rounds': args.rounds,

@@ -2,11 +2,17 @@
 """Start-up time of `scripts/ginko up`: from process start to its 'GINKO is up' line and to its
 services answering this process, beside one bare rclpy node process to its first answer.
 
-Each repetition starts ``scripts/ginko up --domain D --out TMPDIR --no-record`` (this Python,
-so in the project environment no set-up check runs) and times, from just before the process is
-started: its first output line, the 'GINKO is up' line, and the first answer this process gets
-from each of /ginko/plan, /ginko/get_model and /ginko/sim/get_world (asked as soon as each is
-discovered, again when an answer is lost). Then ``up`` is stopped with SIGTERM by PID and
+Each repetition starts ``scripts/ginko up --domain D --out TMPDIR`` twice, alternating: with
+``--no-record`` (the figure of earlier runs) and with the recorder on, as users run it (this
+Python, so in the project environment no set-up check runs), and times, from just before the
+process is started: its first output line, the 'GINKO is up' line, and the first answer this
+process gets from every service of the graph (asked as soon as each is discovered, again when
+an answer is lost; requests that change nothing: a plan, a classification, the model, the world,
+a reset to the start before anything moved, and an execute, a relearn and an assist that are
+refused, since a refusal is an answer too). ``services_ready_s`` keeps its meaning (the three
+services /ginko/plan, /ginko/get_model and /ginko/sim/get_world, recorder off);
+``every_service_ready_s`` and ``every_service_ready_recording_s`` are every service, recorder
+off and on. Then ``up`` is stopped with SIGTERM by PID and
 waited for; the node PIDs of its session.json are checked to be gone. The peer, in the same
 run and alternating with ``up``: one bare rclpy process (``std_srvs/Trigger`` server, a
 single-threaded ``spin_once`` loop) timed the same way to its first answer, and four such
@@ -18,9 +24,12 @@ Every probe uses a fresh rclpy context made before the clock starts. Target (iss
 
 Usage (in the project environment, e.g. after ``eval "$(scripts/ginko env)"``):
     bench/startup.py [--repeats 3] [--domain 122]
-The last line is one JSON object: up_ready_s (median to 'GINKO is up'), up_ready_max_s,
-bare_node_ready_s (median), services_ready_s (median to all three answering),
-bare_4_nodes_ready_s (median), repeats.
+The last line is one JSON object: up_ready_s (median to 'GINKO is up', recorder off),
+up_ready_max_s, bare_node_ready_s (median), services_ready_s (median to the three answering,
+recorder off), every_service_ready_s (every service, recorder off), up_ready_recording_s,
+every_service_ready_recording_s and its max (recorder on), bare_4_nodes_ready_s (median),
+repeats. What the figures exclude: set-up (the workspace is built), and the first rclpy import
+of this process (the probe's context is made before the clock starts).
 """
 from __future__ import annotations
 
@@ -45,6 +54,7 @@ PROG = 'startup'
 ROOT = Path(__file__).resolve().parents[1]
 GINKO = ROOT / 'scripts' / 'ginko'
 SERVICES = ('/ginko/sim/get_world', '/ginko/get_model', '/ginko/plan')
+"""The three services of the earlier figure (``services_ready_s``)."""
 UP_LINE = 'GINKO is up'
 TARGET_S = 5.0
 
@@ -134,18 +144,32 @@ def _alive(pid: int, marker: str) -> bool:
         return False
 
 
-def up_once(domain: int, out: Path, timeout: float, env: dict[str, str]) -> dict:
+def every_service() -> dict:
+    """Every service of the graph with a request that changes nothing (or is refused)."""
+    from ginko_msgs.srv import (Assist, Classify, ExecuteAction, GetModel, GetWorld, Plan,
+                                Relearn, Reset)
+    return {'/ginko/sim/get_world': (GetWorld, GetWorld.Request()),
+            '/ginko/get_model': (GetModel, GetModel.Request()),
+            '/ginko/plan': (Plan, Plan.Request(goal_lower=[8.0, 8.0], goal_upper=[9.5, 9.5],
+                                               start=[1.0, 1.0])),
+            '/ginko/classify': (Classify, Classify.Request(action='move_right',
+                                                           configuration=[1.0, 1.0])),
+            '/ginko/sim/reset': (Reset, Reset.Request()),
+            '/ginko/sim/execute': (ExecuteAction, ExecuteAction.Request(action='no_such_action')),
+            '/ginko/relearn': (Relearn, Relearn.Request(repartitioning='no_such_strategy')),
+            '/ginko/assist': (Assist, Assist.Request(request_id=2**63))}
+
+
+def up_once(domain: int, out: Path, timeout: float, env: dict[str, str],
+            record: bool = False) -> dict:
     """One `scripts/ginko up`: times to its first line, each service, 'GINKO is up', stop."""
-    from ginko_msgs.srv import GetModel, GetWorld, Plan
-    services = {'/ginko/sim/get_world': (GetWorld, GetWorld.Request()),
-                '/ginko/get_model': (GetModel, GetModel.Request()),
-                '/ginko/plan': (Plan, Plan.Request(goal_lower=[8.0, 8.0], goal_upper=[9.5, 9.5],
-                                                   start=[1.0, 1.0]))}
+    services = every_service()
     probe = Probe(domain, services)
     lines: list[tuple[float, str]] = []
     try:
-        argv = [sys.executable, str(GINKO), 'up', '--domain', str(domain), '--out', str(out),
-                '--no-record']
+        argv = [sys.executable, str(GINKO), 'up', '--domain', str(domain), '--out', str(out)]
+        if not record:
+            argv.append('--no-record')
         t0 = time.perf_counter()
         process = start(argv, env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                         bufsize=1)
@@ -199,7 +223,9 @@ def up_once(domain: int, out: Path, timeout: float, env: dict[str, str]) -> dict
     first = lines[0][0] if lines else float('nan')
     plan = probe.responses.get('/ginko/plan')
     return {'first_line_s': first, 'up_s': up_s, 'services': dict(probe.answered),
-            'services_s': max(probe.answered.values()), 'stop_s': stop_s, 'exit_code': code,
+            'services_s': max(probe.answered[name] for name in SERVICES),
+            'every_service_s': max(probe.answered.values()), 'record': record,
+            'stop_s': stop_s, 'exit_code': code,
             'plan_success': bool(plan and plan.success),
             'plan_message': getattr(plan, 'message', ''),
             'resent': sum(probe.sends.values()) - len(services)}
@@ -258,6 +284,7 @@ def main() -> int:
     env = {**os.environ, 'ROS_DOMAIN_ID': str(args.domain), 'PYTHONUNBUFFERED': '1'}
     tmp = Path(tempfile.mkdtemp(prefix='ginko-startup-'))
     ups: list[dict] = []
+    recording: list[dict] = []
     bares: list[float] = []
     bares4: list[float] = []
     failure = None
@@ -270,9 +297,11 @@ def main() -> int:
                 bares4.append(bare_once(args.domain, args.timeout, env, count=4))
             finally:
                 lock.close()
-            out = tmp / f'up-{k + 1}'
-            ups.append(up_once(args.domain, out, args.timeout, env))
-            shutil.rmtree(out, ignore_errors=True)
+            for record in (k % 2 == 1, k % 2 == 0):  # which arm goes first alternates
+                out = tmp / f'up-{k + 1}-{"rec" if record else "norec"}'
+                (recording if record else ups).append(
+                    up_once(args.domain, out, args.timeout, env, record=record))
+                shutil.rmtree(out, ignore_errors=True)
     except BenchError as err:
         failure = (f'{PROG}: error: {err}', 2)
         if str(tmp) not in str(err):  # keep the logs only when the message points to them
@@ -294,18 +323,26 @@ def main() -> int:
 
     up_ready = [u['up_s'] for u in ups]
     services_ready = [u['services_s'] for u in ups]
+    every_ready = [u['every_service_s'] for u in ups]
+    rec_up = [u['up_s'] for u in recording]
+    rec_every = [u['every_service_s'] for u in recording]
     rows = [("first output line ('starting GINKO ...')", [u['first_line_s'] for u in ups], '')]
     rows += [(f'{name} answers this process', [u['services'][name] for u in ups], '')
              for name in SERVICES]
     rows += [('all three services answer', services_ready,
               'pass' if max(services_ready) < TARGET_S else 'FAIL'),
+             (f'every service ({len(ups[0]["services"])}) answers', every_ready, ''),
              (f"'{UP_LINE}' printed", up_ready, 'pass' if max(up_ready) < TARGET_S else 'FAIL'),
+             (f"recorder on: '{UP_LINE}' printed", rec_up, ''),
+             ('recorder on: every service answers', rec_every,
+              'pass' if max(rec_every) < TARGET_S else 'FAIL'),
              ('SIGTERM to exit (stop)', [u['stop_s'] for u in ups], ''),
              ('bare rclpy node process: first answer', bares, ''),
              ('4 bare node processes at once: all answer', bares4, '')]
     runs = ''.join(f'{"run " + str(k + 1):>8}' for k in range(args.repeats))
-    print(f'scripts/ginko up --no-record, domain {args.domain}, {args.repeats} repeats, seconds '
-          f'from process start (python {sys.executable}); bare nodes alternating')
+    print(f'scripts/ginko up (--no-record, then with the recorder on, alternating), domain '
+          f'{args.domain}, {args.repeats} repeats, seconds from process start (python '
+          f'{sys.executable}); bare nodes alternating')
     print(f'{"what":<44}{runs} {"median":>8} {"max":>8}  target < {TARGET_S:g} s')
     for name, values, verdict in rows:
         cells = ''.join(f'{v:>8.2f}' for v in values)
@@ -315,14 +352,19 @@ def main() -> int:
           f'{med(up_ready) / med(bares):.1f}x the bare node; exit codes on SIGTERM '
           f'{[u["exit_code"] for u in ups]}; requests asked again (answer lost): '
           f'{sum(u["resent"] for u in ups)}')
-    others = sorted({u['plan_message'].split(':')[0] for u in ups if not u['plan_success']})
-    print(f'first /ginko/plan answers: {sum(u["plan_success"] for u in ups)} of {len(ups)} with '
-          f'a plan' + (f'; the others said {", ".join(repr(m) for m in others)}' if others
-                       else ''))
+    both = ups + recording
+    others = sorted({u['plan_message'].split(':')[0] for u in both if not u['plan_success']})
+    print(f'first /ginko/plan answers: {sum(u["plan_success"] for u in both)} of {len(both)} '
+          f'with a plan' + (f'; the others said {", ".join(repr(m) for m in others)}' if others
+                            else ''))
     print(json.dumps({'up_ready_s': round(med(up_ready), 3),
                       'up_ready_max_s': round(max(up_ready), 3),
                       'bare_node_ready_s': round(med(bares), 3),
                       'services_ready_s': round(med(services_ready), 3),
+                      'every_service_ready_s': round(med(every_ready), 3),
+                      'up_ready_recording_s': round(med(rec_up), 3),
+                      'every_service_ready_recording_s': round(med(rec_every), 3),
+                      'every_service_ready_recording_max_s': round(max(rec_every), 3),
                       'bare_4_nodes_ready_s': round(med(bares4), 3),
                       'repeats': args.repeats}))
     return 0
