@@ -127,6 +127,12 @@ class AdapterNode(Node):
                         'given a fresh one, so that (episode, step) stays unique in a run)',
             read_only=True, integer_range=[IntegerRange(from_value=0, to_value=2**32 - 1,
                                                         step=1)])).value
+        self._idle_period = self.declare_parameter(
+            'idle_republish_period', 1.0, ParameterDescriptor(
+                description='s without a step after which the last configuration is published '
+                            'again, byte for byte (same step and episode: no step), as the '
+                            'simulator does; 0: never', read_only=True)).value
+        self._republish_at = 0.0
         self._frame_id = self.declare_parameter('frame_id', 'world', ParameterDescriptor(
             description='Frame of configurations', read_only=True)).value
         if robot is None:
@@ -313,6 +319,11 @@ class AdapterNode(Node):
             self._carry_on(wall)
         if self._current is None and self._queue:
             self._start(self._queue.popleft(), wall)
+        if self._current is not None or self._published is None:
+            self._republish_at = wall + self._idle_period  # moving: no republish
+        elif self._idle_period > 0 and wall >= self._republish_at:
+            self._republish_at = wall + self._idle_period
+            self._config_pub.publish(self._published)  # the state again (ginko_sim README)
         if wall >= self._next_status:
             self._next_status = wall + STATUS_PERIOD
             self._publish_status()

@@ -17,6 +17,8 @@ Parameters:
     topics (str[]): Record only these topics; empty (default) records all.
     exclude (str): Regular expression (``re.search``); matching topics are not recorded.
     include_hidden (bool): Also record hidden topics (``_``-prefixed names, action internals).
+        In a namespace (``-r __ns:=/NAME``) only the topics under ``/NAME/`` are recorded:
+        another graph on the domain, in another namespace, is not this one's.
     chunk_size (int): Chunk size in bytes (default 786432, rosbag2's).
     max_chunk_age (float): Seconds after which a partly filled chunk is written anyway, bounding
         what a SIGKILL can lose (0 disables; default 2.0).
@@ -26,6 +28,11 @@ Parameters:
     poll_period (float): Seconds between graph polls (default 0.5).
     batch_period (float): Pause of the spin loop between wake-ups (default 0.01).
     status_period (float): Seconds between status publications (default 1.0).
+    state_topics (str[]): Topics whose publisher republishes its current state while idle
+        (relative names resolve in the node's namespace; default ``[ginko/configuration]``,
+        the simulator's ``idle_republish_period``): a message byte-identical to the one before
+        it there (same stamp, step, episode) is that state again, not a new step: counted in
+        the summary line, not written, so a bag holds each step once.
 
 Log time is the receive time: the middleware's reception timestamp (system clock, what the node
 clock reads without ``use_sim_time``; with it, the ROS time when the message is taken), publish
@@ -85,6 +92,9 @@ class _Topic:
     lost: int = 0
     last_sequence: int | None = None
     subscription: Any = field(default=None, repr=False)
+    state: bool = False  # a state topic: skip byte-identical republishes
+    republished: int = 0
+    last_data: bytes = field(default=b'', repr=False)
 
     def status(self) -> TopicStatus:
         return TopicStatus(self.name, self.msgtype, self.durability, self.reliability,
@@ -118,7 +128,9 @@ class RecorderNode(Node):
         self._closed = False
         self._draining = False
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
-        self._status_publisher = self.create_publisher(String, STATUS_TOPIC, qos.LATCHED)
+        self._status_publisher = self.create_publisher(String, STATUS_TOPIC.lstrip('/'),
+                                                       qos.LATCHED)
+        self._status_topic = self._status_publisher.topic_name
         self._discover()
         self._publish_status()
         self.create_timer(self._poll_period, self._discover)
@@ -157,6 +169,9 @@ class RecorderNode(Node):
             'Seconds the spin loop pauses between wake-ups so messages arrive in batches and '
             'are taken together (0: wake per message, ~3x the CPU at 1 kHz).',
             floating_point_range=[FloatingPointRange(from_value=0.0, to_value=0.1)]))
+        self.declare_parameter('state_topics', ['ginko/configuration'], _descriptor(
+            'Topics republished while idle: a message byte-identical to the one before it '
+            'there is the same state again, counted and not written.'))
         self.declare_parameter('status_period', 1.0, _descriptor(
             'Seconds between status publications on /ginko/recorder/status.',
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=60.0)]))
@@ -180,6 +195,10 @@ class RecorderNode(Node):
         except re.error as err:
             raise RecorderConfigError(f'parameter exclude is not a regular expression: {err}')
         self._include_hidden = bool(self.get_parameter('include_hidden').value)
+        namespace = self._namespace = self.get_namespace().rstrip('/')
+        self._state_topics = frozenset(
+            t if t.startswith('/') else f'{namespace}/{t}'
+            for t in self.get_parameter('state_topics').value or [] if t)
         self._chunk_size = int(self.get_parameter('chunk_size').value)
         self._max_chunk_age = float(self.get_parameter('max_chunk_age').value)
         self._depth = int(self.get_parameter('depth').value)
@@ -190,8 +209,10 @@ class RecorderNode(Node):
     # -- discovery --------------------------------------------------------------------------
 
     def _wanted(self, name: str) -> bool:
-        if name == STATUS_TOPIC or name in self._skipped:
+        if name == self._status_topic or name in self._skipped:
             return False
+        if self._namespace and not name.startswith(self._namespace + '/'):
+            return False  # another graph's (another namespace on this domain)
         if self._only and name not in self._only:
             return False
         if not self._include_hidden and topic_or_service_is_hidden(name):
@@ -243,7 +264,7 @@ class RecorderNode(Node):
             self._fail(f'{name} not recorded: {err}')
             return
         topic = _Topic(name, msgtype, qos.durability.name.lower(), qos.reliability.name.lower(),
-                       len(publishers))
+                       len(publishers), state=name in self._state_topics)
         events = SubscriptionEventCallbacks(
             message_lost=lambda info, t=topic: self._on_message_lost(t, info),
             incompatible_qos=lambda info, t=topic: self._on_incompatible_qos(t, info))
@@ -274,17 +295,22 @@ class RecorderNode(Node):
             else:
                 log_time = info.get('received_timestamp') or time.time_ns()
             sequence = info.get('publication_sequence_number') or 0
+            last = topic.last_sequence
+            if sequence and topic.publishers == 1:
+                if last is not None and sequence > last + 1:
+                    self._on_gap(topic, sequence - last - 1)
+                topic.last_sequence = sequence
+            if topic.state:
+                if data == topic.last_data:  # the idle state again: no step
+                    topic.republished += 1
+                    return
+                topic.last_data = bytes(data)
             try:
                 write(name, data, log_time, info.get('source_timestamp') or log_time, sequence)
             except BagError as err:
                 self._on_write_error(topic, err)
                 return
             topic.recorded += 1
-            last = topic.last_sequence
-            if sequence and topic.publishers == 1:
-                if last is not None and sequence > last + 1:
-                    self._on_gap(topic, sequence - last - 1)
-                topic.last_sequence = sequence
 
         def on_message(data: bytes, info: dict[str, Any]) -> None:
             record(data, info)
@@ -359,9 +385,12 @@ class RecorderNode(Node):
         """The final one-line report."""
         status = self.status()
         per_topic = ', '.join(f'{t.name}: {t.recorded}' for t in status.topics) or 'no topics'
+        republished = ', '.join(f'{t.name}: {t.republished}' for t in self._topics.values()
+                                if t.republished)
         return (f'{status.state} {status.output}: recorded {status.recorded} messages on '
                 f'{len(status.topics)} topics ({per_topic}); lost {status.lost}; '
-                f'{self._failure_count} failure(s)')
+                f'{self._failure_count} failure(s)'
+                + (f'; idle republishes not written ({republished})' if republished else ''))
 
     def drain(self, executor: Any, timeout: float = 2.0) -> None:
         """Record what is already queued before closing, so a stop drops nothing received."""

@@ -64,22 +64,23 @@ class MonitorNode(Node):
         super().__init__('ginko_monitor')
         self._monitor: ReactiveMonitor | None = None  # of the active plan, while it runs
         self._plan_msg: ActivePlan | None = None  # its plan id, goal and revision
-        self._events = self.create_publisher(MonitorEvent, '/ginko/monitor/events',
+        self._events = self.create_publisher(MonitorEvent, 'ginko/monitor/events',
                                              qos.EVENTS)
-        self._patch_pub = self.create_publisher(ActivePlan, '/ginko/monitor/patch_plan',
+        self._patch_pub = self.create_publisher(ActivePlan, 'ginko/monitor/patch_plan',
                                                 qos.LATCHED)
-        self._plan_client = self.create_client(PlanSrv, '/ginko/plan')
-        self.create_subscription(ActivePlan, '/ginko/active_plan', self._on_plan, qos.LATCHED)
+        self._plan_client = self.create_client(PlanSrv, 'ginko/plan')
+        self.create_subscription(ActivePlan, 'ginko/active_plan', self._on_plan, qos.LATCHED)
         # Raw: while no plan is monitored (a wander) a configuration is taken and dropped
         # without being decoded at all; rclpy's conversion to a Python message was most of the
         # monitor's cost per step.
         self._undecodable = UndecodableLog(self.get_logger(), CdrError)
         self._configurations = self.create_subscription(
-            Configuration, '/ginko/configuration', self._on_configuration_batch, qos.STREAM,
+            Configuration, 'ginko/configuration', self._on_configuration_batch, qos.STREAM,
             raw=True)
-        self.create_subscription(Experience, '/ginko/learner/misclassified',
+        self.create_subscription(Experience, 'ginko/learner/misclassified',
                                  self._on_misclassified, qos.EVENTS)
         self._asked: _Asked | None = None
+        self._checked: tuple[int, int] | None = None  # (episode, step) last checked
         self.create_timer(PATCH_TIMEOUT / 10, self._check_patch)
         self.counts = {e.value: 0 for e in Event}
         self.counts['misclassified'] = 0
@@ -115,6 +116,7 @@ class MonitorNode(Node):
             self._monitor = None
             return
         self._plan_msg = msg
+        self._checked = None
 
     def _on_configuration_batch(self, data: bytes) -> None:
         """This configuration and every one queued behind it (ginko_ros.streams)."""
@@ -130,6 +132,10 @@ class MonitorNode(Node):
         monitor = self._monitor
         if monitor is None or monitor.finished:
             return
+        key = (msg.episode, msg.step)
+        if key == self._checked:
+            return  # the simulator's idle republish of the state checked last: no step
+        self._checked = key
         steps = monitor.plan.steps
         action = steps[min(monitor.index, len(steps) - 1)].action if steps else ''
         try:

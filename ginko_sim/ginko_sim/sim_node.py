@@ -1,11 +1,17 @@
 """ROS 2 node wrapping the simulator: configurations out, action commands in.
 
-Interface (all names absolute so remapping the node's namespace does not split the graph):
+Interface (names relative, so ``--ros-args -r __ns:=/NAME`` puts the graph under ``/NAME/``;
+without a namespace they are the ``/ginko/...`` below):
 
 - publishes ``/ginko/configuration`` (ginko_msgs/Configuration) after every action step and every
   reset, and once at start (step 0); ``/ginko/executed_action`` (ginko_msgs/ExecutedAction) for
   every command, ``success=false`` with a message for rejected ones (then no configuration
   follows). Both reliable, keep last 1000, volatile: lock-step learning needs every reading.
+  While no step happens for ``idle_republish_period`` s (default 1), the last configuration is
+  published again, byte for byte: the same header stamp, step and episode. A Configuration
+  whose (episode, step) is the last one is the current state again, never a step, so the
+  learner, the recorder and the monitor skip it; ``ros2 topic echo /ginko/configuration``
+  (a volatile subscriber) shows the robot's state on an idle graph, as a robot's topics do.
 - subscribes ``/ginko/action_command`` (ginko_msgs/ActionCommand), reliable, keep last 1000.
 - services ``/ginko/sim/reset`` (Reset), ``/ginko/sim/get_world`` (GetWorld),
   ``/ginko/sim/execute`` (ExecuteAction).
@@ -56,14 +62,14 @@ from ginko_sim.standard_interfaces import StandardInterfaces
 from ginko_sim.world import load_world, resolve_world
 
 NODE_NAME = 'ginko_sim'
-CONFIGURATION_TOPIC = '/ginko/configuration'
-EXECUTED_ACTION_TOPIC = '/ginko/executed_action'
-ACTION_COMMAND_TOPIC = '/ginko/action_command'
-WORLD_MARKERS_TOPIC = '/ginko/world_markers'
-ROBOT_MARKER_TOPIC = '/ginko/robot_marker'
-RESET_SERVICE = '/ginko/sim/reset'
-GET_WORLD_SERVICE = '/ginko/sim/get_world'
-EXECUTE_SERVICE = '/ginko/sim/execute'
+CONFIGURATION_TOPIC = 'ginko/configuration'
+EXECUTED_ACTION_TOPIC = 'ginko/executed_action'
+ACTION_COMMAND_TOPIC = 'ginko/action_command'
+WORLD_MARKERS_TOPIC = 'ginko/world_markers'
+ROBOT_MARKER_TOPIC = 'ginko/robot_marker'
+RESET_SERVICE = 'ginko/sim/reset'
+GET_WORLD_SERVICE = 'ginko/sim/get_world'
+EXECUTE_SERVICE = 'ginko/sim/execute'
 MODES = ('lockstep', 'realtime')
 MAX_EXECUTE_REPEAT = 100_000
 EXIT_CONFIG_ERROR = 2
@@ -108,6 +114,10 @@ PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
     'marker_rate_hz': (10.0, _descriptor(
         'Rate of the robot marker while it moves; 0 publishes it with every configuration.',
         floating=(0.0, 1000.0))),
+    'idle_republish_period': (1.0, _descriptor(
+        'While no step happens for this many s, publish the last configuration again, byte for '
+        'byte (same stamp, step and episode: the current state, never a step), so that '
+        '`ros2 topic echo` shows it on an idle graph; 0: never.', floating=(0.0, 3600.0))),
     'standard_interfaces': (False, _descriptor(
         'Speak the interfaces of a ROS mobile base instead of GINKO\'s lock-step ones: /odom, '
         '/scan, /tf, /clock out, /cmd_vel in (ginko_sim.standard_interfaces); GINKO then runs '
@@ -199,7 +209,12 @@ class SimNode(Node):
         self.create_service(ExecuteAction, EXECUTE_SERVICE, self._on_execute)
         if mode == 'realtime':
             self.create_timer(1.0 / params['rate_hz'], self._on_realtime_tick)
+        self._idle_period = params['idle_republish_period']
+        self._last_configuration = b''
+        self._published_at = 0.0  # monotonic s of the last configuration (a step's or reset's)
         self._publish_configuration(self._clock.now().nanoseconds)
+        if self._idle_period > 0:
+            self.create_timer(self._idle_period, self._on_idle_tick)
 
     def _declare_parameters(self) -> dict[str, Any]:
         """Declare every parameter once; bad overrides become InvalidSettingError."""
@@ -300,8 +315,11 @@ class SimNode(Node):
     def _publish_configuration(self, now: int, values: Sequence[float] | None = None) -> None:
         if values is None:
             values = self._sim.readings()
-        self._config_pub.publish(self._config_cdr.encode(
-            step=self._step, values=values, episode=self._episode, nanoseconds=now))
+        data = self._config_cdr.encode(step=self._step, values=values, episode=self._episode,
+                                       nanoseconds=now)
+        self._config_pub.publish(data)
+        self._last_configuration = data
+        self._published_at = time.monotonic()
         if self._markers:
             if self._marker_every_step:
                 self._publish_robot_marker(now)
@@ -322,6 +340,12 @@ class SimNode(Node):
     def _on_marker_timer(self) -> None:
         if self._marker_dirty:
             self._publish_robot_marker(self._clock.now().nanoseconds)
+
+    def _on_idle_tick(self) -> None:
+        """The current configuration again when nothing moved for a period (a republish:
+        the same bytes, so (episode, step) and the stamp say it is no step)."""
+        if time.monotonic() - self._published_at >= self._idle_period * 0.999:
+            self._config_pub.publish(self._last_configuration)
 
     def _on_realtime_tick(self) -> None:
         held = self._held
