@@ -106,6 +106,7 @@ class LearnerNode(Node):
         self._sensor_names = list(self.memory.sensor_names)
         self._names_warned = False
         self._published_version = -1
+        self._published_known = None
         self._messages = ModelMessages()  # unchanged regions keep their messages
 
         # Each stream callback also takes whatever else is queued on both streams (see
@@ -113,33 +114,33 @@ class LearnerNode(Node):
         # The streams are taken raw and decoded here (ginko_ros.cdr, as from a bag): rclpy's
         # conversion to Python messages was the learner's largest cost per step.
         self._streams = [
-            self.create_subscription(Configuration, '/ginko/configuration',
+            self.create_subscription(Configuration, 'ginko/configuration',
                                      self._on_configuration_batch, qos.LEARNER_STREAM,
                                      raw=True),
-            self.create_subscription(ExecutedAction, '/ginko/executed_action',
+            self.create_subscription(ExecutedAction, 'ginko/executed_action',
                                      self._on_executed_batch, qos.LEARNER_STREAM, raw=True)]
         self._undecodable = UndecodableLog(self.get_logger(), CdrError)
-        self._model_pub = self.create_publisher(ModelMsg, '/ginko/model', qos.LATCHED)
-        self._marker_pub = self.create_publisher(MarkerArray, '/ginko/region_markers',
+        self._model_pub = self.create_publisher(ModelMsg, 'ginko/model', qos.LATCHED)
+        self._marker_pub = self.create_publisher(MarkerArray, 'ginko/region_markers',
                                                  qos.LATCHED)
         self._misclassified_pub = self.create_publisher(
-            Experience, '/ginko/learner/misclassified', qos.EVENTS)
-        self._status_pub = self.create_publisher(LearnerStatus, '/ginko/learner/status',
+            Experience, 'ginko/learner/misclassified', qos.EVENTS)
+        self._status_pub = self.create_publisher(LearnerStatus, 'ginko/learner/status',
                                                  qos.STATUS)
         # The learner's own parameters and initial model, latched: a recorded bag carries them,
         # so `scripts/ginko relearn BAG` reproduces this learner exactly.
-        self._params_pub = self.create_publisher(String, '/ginko/learner/parameters',
+        self._params_pub = self.create_publisher(String, 'ginko/learner/parameters',
                                                  qos.LATCHED)
         self._params_pub.publish(String(data=json.dumps(self.learning_parameters())))
-        self._relearn_pub = self.create_publisher(String, '/ginko/learner/relearns',
+        self._relearn_pub = self.create_publisher(String, 'ginko/learner/relearns',
                                                   qos.RELEARNS)
-        self.create_service(Classify, '/ginko/classify', self._classify)
-        self.create_service(GetModel, '/ginko/get_model', self._get_model)
-        self.create_service(Relearn, '/ginko/relearn', self._relearn)
+        self.create_service(Classify, 'ginko/classify', self._classify)
+        self.create_service(GetModel, 'ginko/get_model', self._get_model)
+        self.create_service(Relearn, 'ginko/relearn', self._relearn)
         self.create_timer(params['publish_period'], self._tick)
         # The simulator's first configuration may be published before this subscription
         # matched: ask the simulator for its current one so the first experience is not lost.
-        self._world_client = self.create_client(GetWorld, '/ginko/sim/get_world')
+        self._world_client = self.create_client(GetWorld, 'ginko/sim/get_world')
         self._seed = AskAgain(self._world_client, GetWorld.Request(),
                               retry_every=SEED_RESEND_AFTER)
         self._seed_pending = False  # a GetWorld call in flight
@@ -240,8 +241,11 @@ class LearnerNode(Node):
             self._journal.flush()
         self._acknowledged = self.memory.experiences
         self._status_pub.publish(self.status())
-        if self.memory.version != self._published_version:
+        # Also when the sensor extremes seen grew: the planner tells plans from outside them.
+        known = self.memory.known_box()
+        if self.memory.version != self._published_version or known != self._published_known:
             self._published_version = self.memory.version
+            self._published_known = known
             self._model_pub.publish(self.model_msg())
             if self._params['publish_markers']:
                 self._marker_pub.publish(self.markers())

@@ -35,8 +35,10 @@ KEPT_CONFIGURATIONS = 64
 class LockstepLink:
     """Commands, answers and service calls of one navigation thread (not thread-safe)."""
 
-    def __init__(self, context=None, source: str = 'planner') -> None:
-        self.node = rclpy.create_node(NODE_NAME, context=context, use_global_arguments=False,
+    def __init__(self, context=None, source: str = 'planner', namespace: str = '') -> None:
+        # Private (no command-line remaps): the planner's namespace is passed in.
+        self.node = rclpy.create_node(NODE_NAME, context=context, namespace=namespace,
+                                      use_global_arguments=False,
                                       start_parameter_services=False)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
@@ -47,17 +49,17 @@ class LockstepLink:
         self.learner_step = -1
         self.last_step = -1  # the newest step this link knows the world is at
         node = self.node
-        self._command_pub = node.create_publisher(ActionCommand, '/ginko/action_command',
+        self._command_pub = node.create_publisher(ActionCommand, 'ginko/action_command',
                                                   qos.LINK_STREAM)
         self._subs = [
-            node.create_subscription(ExecutedAction, '/ginko/executed_action',
+            node.create_subscription(ExecutedAction, 'ginko/executed_action',
                                      self._on_executed, qos.LINK_STREAM),
-            node.create_subscription(Configuration, '/ginko/configuration',
+            node.create_subscription(Configuration, 'ginko/configuration',
                                      self._on_configuration, qos.LINK_STREAM)]
-        node.create_subscription(LearnerStatus, '/ginko/learner/status', self._on_status,
+        node.create_subscription(LearnerStatus, 'ginko/learner/status', self._on_status,
                                  qos.STATUS)
-        self.get_model = node.create_client(GetModel, '/ginko/get_model')
-        self.get_world = node.create_client(GetWorld, '/ginko/sim/get_world')
+        self.get_model = node.create_client(GetModel, 'ginko/get_model')
+        self.get_world = node.create_client(GetWorld, 'ginko/sim/get_world')
 
     def close(self) -> None:
         self.executor.shutdown(timeout_sec=0.0)

@@ -29,12 +29,14 @@ from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallb
 from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
                              SingleThreadedExecutor)
 from rclpy.node import Node
+from visualization_msgs.msg import MarkerArray
 
 from ginko_learner.box import Box
 from ginko_learner.conversions import box_to_msg, model_from_msg
 from ginko_learner.errors import GinkoError
-from ginko_planner.conversions import plan_to_msgs
-from ginko_planner.errors import LinkError, NavigationAborted
+from ginko_planner.conversions import plan_markers, plan_to_msgs
+from ginko_planner.errors import LinkError, NavigationAborted, NoPlanError
+from ginko_planner.extremes import goal_note, start_note
 from ginko_planner.lockstep import LockstepLink
 from ginko_planner.navigation import NavigationLimits, Navigator
 from ginko_planner.oqb import (COMPILED_SEARCH, COSTS, ROBUST_CLEARANCE_STEPS, PlanningModel,
@@ -75,6 +77,10 @@ class PlannerNode(Node):
         self.declare_parameter('max_steps', 4000, ParameterDescriptor(
             description='most action steps of one navigation when the goal says 0',
             integer_range=[IntegerRange(from_value=1, to_value=100_000_000, step=1)]))
+        self.declare_parameter('max_steps_unseen', 500, ParameterDescriptor(
+            description='most action steps of a navigation whose goal lies outside every '
+                        'configuration seen so far, when the goal says 0 (its result says so)',
+            integer_range=[IntegerRange(from_value=1, to_value=100_000_000, step=1)]))
         self.declare_parameter('max_replans', 400, ParameterDescriptor(
             description='most plans and patch plans of one navigation when the goal says 0',
             integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)]))
@@ -82,6 +88,8 @@ class PlannerNode(Node):
             description='most steps of one exploration when the goal says 0',
             integer_range=[IntegerRange(from_value=1, to_value=1_000_000, step=1)]))
         self.declare_parameter('seed', 0, ParameterDescriptor(description='exploration seed'))
+        self.declare_parameter('frame_id', 'world', ParameterDescriptor(
+            description='frame of the plan markers (ginko/plan_markers), as the regions\''))
         self.declare_parameter('step_timeout', 5.0, ParameterDescriptor(
             description='seconds to wait for the simulator to execute one action',
             floating_point_range=[FloatingPointRange(from_value=0.01, to_value=3600.0)]))
@@ -96,7 +104,7 @@ class PlannerNode(Node):
         self._plan_readings: tuple[PlanningModel, dict, float] | None = None
         self._model_lock = threading.Lock()  # the model is swapped and read on three threads
         self._configuration: list[float] | None = None
-        self.create_subscription(ModelMsg, '/ginko/model', self._on_model, qos.LATCHED)
+        self.create_subscription(ModelMsg, 'ginko/model', self._on_model, qos.LATCHED)
         # /ginko/plan on a private node that main() spins on a SingleThreadedExecutor in a
         # thread of its own: served through this node's MultiThreadedExecutor (which the
         # navigation action needs) a request took ~0.6 ms more outside the callback and its
@@ -105,7 +113,7 @@ class PlannerNode(Node):
         self.plan_node = rclpy.create_node(PLAN_NODE_NAME, context=self.context,
                                            use_global_arguments=False,
                                            start_parameter_services=False)
-        self.plan_node.create_service(PlanSrv, self.resolve_service_name('/ginko/plan'),
+        self.plan_node.create_service(PlanSrv, self.resolve_service_name('ginko/plan'),
                                       self._plan, qos_profile=qos.PLAN_SERVICE)
 
         # Navigation: the action's execute callback blocks its own thread for the whole task and
@@ -115,20 +123,23 @@ class PlannerNode(Node):
         self._nav_lock = threading.Lock()
         self._link: LockstepLink | None = None
         self._nav_step = -1
-        self._get_world = self.create_client(GetWorld, '/ginko/sim/get_world',
+        self._get_world = self.create_client(GetWorld, 'ginko/sim/get_world',
                                              callback_group=self._client_group)
-        self._active_plan_pub = self.create_publisher(ActivePlan, '/ginko/active_plan',
+        self._active_plan_pub = self.create_publisher(ActivePlan, 'ginko/active_plan',
                                                       qos.LATCHED)
+        # The active plan's OQBs for RViz and Foxglove, beside ginko/region_markers.
+        self._plan_markers_pub = self.create_publisher(MarkerArray, 'ginko/plan_markers',
+                                                       qos.LATCHED)
         self._assist_pub = self.create_publisher(AssistanceRequest,
-                                                 '/ginko/assistance/request', qos.LATCHED)
-        self.create_service(Assist, '/ginko/assist', self._on_assist,
+                                                 'ginko/assistance/request', qos.LATCHED)
+        self.create_service(Assist, 'ginko/assist', self._on_assist,
                             callback_group=self._assist_group)
         self._assist_answer: list[str] | None = None
         self._assist_event = threading.Event()
         self._assist_id = 0
         self._plan_ids = itertools.count(1)
         self._action_server = ActionServer(
-            self, NavigateToRegion, '/ginko/navigate', self._navigate,
+            self, NavigateToRegion, 'ginko/navigate', self._navigate,
             goal_callback=self._accept_goal, cancel_callback=lambda _: CancelResponse.ACCEPT,
             callback_group=ReentrantCallbackGroup())
         if not COMPILED_SEARCH:
@@ -167,7 +178,7 @@ class PlannerNode(Node):
 
     def _answer(self, request: PlanSrv.Request, response: PlanSrv.Response):
         """Plan as asked; ``plan`` checks the goal, start and cost and raises what is wrong."""
-        pm = self.planning_model()
+        msg, pm = self._model()
         if pm is None:
             raise GinkoError('no model yet: the learner has not published /ginko/model')
         goal = goal_box(request.goal_lower, request.goal_upper)
@@ -184,14 +195,21 @@ class PlannerNode(Node):
             nominal = nominal_behaviours(pm.model)
             readings = self._plan_readings = (pm, nominal, step_length(pm.model, nominal))
         _, nominal, margin = readings
-        result = plan(pm, start, goal,
-                      max_depth=request.max_depth or self.get_parameter('max_depth').value,
-                      max_nodes=self.get_parameter('max_nodes').value,
-                      cost=request.cost or self.get_parameter('cost').value,
-                      optimistic=optimistic, nominal=nominal, margin=margin,
-                      clearance=ROBUST_CLEARANCE_STEPS * margin if optimistic else 0.0)
+        unseen = start_note(start, msg.known_lower, msg.known_upper, msg.sensor_names)
+        try:
+            result = plan(pm, start, goal,
+                          max_depth=request.max_depth or self.get_parameter('max_depth').value,
+                          max_nodes=self.get_parameter('max_nodes').value,
+                          cost=request.cost or self.get_parameter('cost').value,
+                          optimistic=optimistic, nominal=nominal, margin=margin,
+                          clearance=ROBUST_CLEARANCE_STEPS * margin if optimistic else 0.0)
+        except NoPlanError as err:
+            if not unseen:
+                raise
+            raise NoPlanError(f'{err.reason}; {unseen}',
+                              nodes_expanded=err.nodes_expanded) from None
         response.success = True
-        response.message = result.reason
+        response.message = f'{result.reason}; {unseen}' if unseen else result.reason
         response.steps = plan_to_msgs(result)
         response.start = [float(v) for v in start]
         response.nodes_expanded = int(result.nodes_expanded)
@@ -210,7 +228,7 @@ class PlannerNode(Node):
         """The navigation thread's link (made at the first navigation, kept: its topics stay
         matched, and a planner that never navigates costs the lock-step wander nothing)."""
         if self._link is None:
-            self._link = LockstepLink(self.context)
+            self._link = LockstepLink(self.context, namespace=self.get_namespace())
             if not self._link.wait_for_world(10.0):
                 raise NavigationAborted('the simulator\'s topics did not match in 10 s')
         link = self._link
@@ -264,6 +282,16 @@ class PlannerNode(Node):
                          steps=plan_to_msgs(result), index=0, active=True)
         msg.header.stamp = self.get_clock().now().to_msg()
         self._active_plan_pub.publish(msg)
+        self._publish_plan_markers(msg)
+
+    def _publish_plan_markers(self, active: ActivePlan) -> None:
+        with self._model_lock:
+            model = self._model_msg
+        known = (model.known_lower, model.known_upper) if model is not None else ([], [])
+        self._plan_markers_pub.publish(plan_markers(
+            active.steps if active.active else [], active.goal, known_lower=known[0],
+            known_upper=known[1], frame_id=self.get_parameter('frame_id').value,
+            stamp=active.header.stamp))
 
     def _on_assist(self, request: Assist.Request, response: Assist.Response):
         if self._assist_id == 0:
@@ -322,6 +350,7 @@ class PlannerNode(Node):
                     done = ActivePlan(plan_id=self._plan_id, active=False)
                     done.header.stamp = self.get_clock().now().to_msg()
                     self._active_plan_pub.publish(done)
+                    self._publish_plan_markers(done)
             if self.context.ok():
                 goal_handle.abort()
             return result
@@ -336,8 +365,19 @@ class PlannerNode(Node):
         goal = goal_box(request.goal_lower, request.goal_upper)
         start = list(world.configuration.values)
         p = self.get_parameter
+        budget = request.max_steps or p('max_steps').value
+        with self._model_lock:
+            msg = self._model_msg
+        known = (msg.known_lower, msg.known_upper, msg.sensor_names) if msg else ([], [], [])
+        if not request.max_steps and goal_note(request.goal_lower, request.goal_upper, *known,
+                                               budget):
+            budget = min(budget, p('max_steps_unseen').value)
+        unseen = goal_note(request.goal_lower, request.goal_upper, *known, budget)
+        if unseen:
+            self.get_logger().warning(f'navigation goal accepted: {unseen}')
+        result.step_budget = budget
         limits = NavigationLimits(
-            max_steps=request.max_steps or p('max_steps').value,
+            max_steps=budget,
             max_replans=request.max_replans or p('max_replans').value,
             max_explore_steps=request.max_explore_steps or p('max_explore_steps').value)
         self._plan_id = next(self._plan_ids)
@@ -365,7 +405,7 @@ class PlannerNode(Node):
                                                              next(revisions)))
         outcome = navigator.navigate(start, goal)
         result.success = outcome.success
-        result.message = outcome.message
+        result.message = f'{outcome.message}; {unseen}' if unseen else outcome.message
         result.steps_taken = outcome.steps_taken
         result.patch_plans = outcome.patch_plans
         result.relearns = outcome.relearns

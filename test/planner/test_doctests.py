@@ -8,6 +8,7 @@ import pytest
 
 
 @pytest.mark.parametrize('name', ['ginko_planner.oqb.backprojection', 'ginko_planner.oqb.search',
+                                  'ginko_planner.extremes',
                                   'ginko_monitor.monitors', 'ginko_monitor.explorer'])
 def test_docstring_examples_hold(name):
     result = doctest.testmod(importlib.import_module(name))
