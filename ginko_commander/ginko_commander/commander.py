@@ -36,29 +36,33 @@ class GinkoCommander:
         domain_id: the graph's ROS_DOMAIN_ID (None: the environment's).
         node_name: name of this client's node.
         timeout: default seconds to wait for a server or an answer.
+        namespace: the graph's namespace (``/robot1``: its names are ``/robot1/ginko/...``);
+            '' for none.
     """
 
     def __init__(self, *, domain_id: Optional[int] = None, node_name: str = 'ginko_commander',
-                 timeout: float = 30.0) -> None:
+                 timeout: float = 30.0, namespace: str = '') -> None:
         self.timeout = timeout
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node(node_name, context=self.context)
+        # Relative names below: in the graph's namespace when the node is in it.
+        self.node = rclpy.create_node(node_name, context=self.context,
+                                      namespace=namespace or None)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self._clients = {
-            'plan': self.node.create_client(Plan, '/ginko/plan'),
-            'classify': self.node.create_client(Classify, '/ginko/classify'),
-            'get_model': self.node.create_client(GetModel, '/ginko/get_model'),
-            'relearn': self.node.create_client(Relearn, '/ginko/relearn'),
-            'reset': self.node.create_client(Reset, '/ginko/sim/reset'),
-            'get_world': self.node.create_client(GetWorld, '/ginko/sim/get_world'),
-            'execute': self.node.create_client(ExecuteAction, '/ginko/sim/execute'),
+            'plan': self.node.create_client(Plan, 'ginko/plan'),
+            'classify': self.node.create_client(Classify, 'ginko/classify'),
+            'get_model': self.node.create_client(GetModel, 'ginko/get_model'),
+            'relearn': self.node.create_client(Relearn, 'ginko/relearn'),
+            'reset': self.node.create_client(Reset, 'ginko/sim/reset'),
+            'get_world': self.node.create_client(GetWorld, 'ginko/sim/get_world'),
+            'execute': self.node.create_client(ExecuteAction, 'ginko/sim/execute'),
         }
-        self._navigate = ActionClient(self.node, NavigateToRegion, '/ginko/navigate')
+        self._navigate = ActionClient(self.node, NavigateToRegion, 'ginko/navigate')
         self._learner_status: Optional[LearnerStatus] = None
-        self.node.create_subscription(LearnerStatus, '/ginko/learner/status',
+        self.node.create_subscription(LearnerStatus, 'ginko/learner/status',
                                       self._on_learner_status, qos.STATUS)
         self._goal_handle = None
         self._result_future = None

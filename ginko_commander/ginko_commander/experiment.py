@@ -62,7 +62,7 @@ def wander(session: GinkoSession, commander: GinkoCommander, steps: int, seed: i
         proc = subprocess.Popen(
             [sys.executable, '-m', 'ginko_monitor.explorer_node', '--ros-args',
              '-p', f'steps:={steps}', '-p', f'seed:={seed}', '-p', f'max_hold:={max_hold}',
-             *timeout],
+             *timeout, *session.ros_args()],
             env=session.env, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
             preexec_fn=session.preexec_fn('ginko_explorer'))
         start = last_progress = time.monotonic()
@@ -185,7 +185,8 @@ def run_experiment(session: GinkoSession, *, steps: int, seed: int,
         tell(f'GINKO is up on ROS_DOMAIN_ID={session.domain}')
         if session.cpus_line():
             tell('  ' + session.cpus_line())
-        with GinkoCommander(domain_id=session.domain) as commander:
+        with GinkoCommander(domain_id=session.domain,
+                            namespace=session.namespace) as commander:
             if steps:
                 tell(f'wandering {steps} steps (seed {seed}) while learning ...')
                 run.wander = wander(session, commander, steps, seed, max_hold=max_hold,

@@ -42,12 +42,15 @@ class BagPlayer:
         formed: after each message of a stream, how many experiences the learner forms from
             it, given the learner's sensor names (``ginko_lab.experiences.formed_counts``);
             without it nothing is paced by the learner.
+        namespace: the graph's namespace: the bag's topics are published under it
+            (``/ginko/configuration`` on ``/robot1/ginko/configuration``); '' for none.
     """
 
     def __init__(self, domain: int, types: dict[str, str], qos: dict[str, Any], *,
                  wait: float, depth: int = 1000,
                  formed: Optional[Callable[[Sequence[Any], Optional[list[str]]],
-                                           list[int]]] = None) -> None:
+                                           list[int]]] = None,
+                 namespace: str = '') -> None:
         import rclpy
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
@@ -65,7 +68,8 @@ class BagPlayer:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain,
                    signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('ginko_replay', context=self.context)
+        self.node = rclpy.create_node('ginko_replay', context=self.context,
+                                      namespace=namespace or None)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.publishers = {}
@@ -78,12 +82,13 @@ class BagPlayer:
                 profile = subscription_qos(tuple(qos[topic]), depth)
             else:  # nothing recorded: ROS's default, reliable and volatile
                 profile = reliable(depth)
-            self.publishers[topic] = self.node.create_publisher(cls, topic, profile)
+            self.publishers[topic] = self.node.create_publisher(cls, f'{namespace}{topic}',
+                                                                profile)
         self.status: Optional[Any] = None
         self.sensor_names: Optional[list[str]] = None
-        self.node.create_subscription(LearnerStatus, '/ginko/learner/status', self._on_status,
+        self.node.create_subscription(LearnerStatus, 'ginko/learner/status', self._on_status,
                                       STATUS)
-        self.node.create_subscription(String, '/ginko/learner/parameters', self._on_params,
+        self.node.create_subscription(String, 'ginko/learner/parameters', self._on_params,
                                       LATCHED)
 
     def _on_status(self, msg: Any) -> None:
@@ -109,7 +114,7 @@ class BagPlayer:
         matched all of them: nothing sent from now on is lost."""
         recorder = RECORDER in self.node.get_node_names()
         for topic, publisher in self.publishers.items():
-            infos = self.node.get_subscriptions_info_by_topic(topic)
+            infos = self.node.get_subscriptions_info_by_topic(publisher.topic_name)
             if not infos or publisher.get_subscription_count() < len(infos):
                 return False
             names = {i.node_name for i in infos}

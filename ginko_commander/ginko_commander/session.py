@@ -93,23 +93,85 @@ class NodeProcess:
         return self.process is not None and self.process.poll() is None
 
 
-def acquire_domain(preferred: Optional[int] = None) -> tuple[int, IO[str]]:
-    """A ROS domain id that no other GINKO session on this machine holds, and its lock."""
+def check_namespace(namespace: Optional[str]) -> str:
+    """``namespace`` as ROS writes it (``robot1`` -> ``/robot1``; None or '' -> ''), or
+    SessionError: every token a letter or ``_`` then letters, digits or ``_`` (ROS 2 names)."""
+    import re
+    if not namespace or namespace.strip('/') == '':
+        return ''
+    name = '/' + namespace.strip('/')
+    if not re.fullmatch(r'(/[A-Za-z_][A-Za-z0-9_]*)+', name) or '__' in name:
+        raise SessionError(f'namespace {namespace!r} is not a ROS 2 namespace: tokens of '
+                           f'letters, digits and _ separated by /, none starting with a digit')
+    return name
+
+
+def lock_path(domain: int, namespace: str = '') -> Path:
+    """The lock file of one graph: per domain and namespace (``/robot1`` -> ``42@robot1``)."""
+    name = namespace.strip('/').replace('/', '.')
+    return DOMAIN_LOCK_DIR / (f'{domain}@{name}.lock' if name else f'{domain}.lock')
+
+
+def _held(path: Path) -> bool:
+    """Whether a session holds the lock ``path`` (a shared try-lock fails on an exclusive one)."""
+    try:
+        with open(path, 'a+') as probe:
+            try:
+                fcntl.flock(probe, fcntl.LOCK_SH | fcntl.LOCK_NB)
+            except OSError:
+                return True
+            fcntl.flock(probe, fcntl.LOCK_UN)
+    except OSError:
+        return False
+    return False
+
+
+def _holder(path: Path) -> str:
+    """What the lock's holder wrote into it (its run folder and pid), for the refusal."""
+    try:
+        text = ' '.join(path.read_text().split())
+    except OSError:
+        return ''
+    return f' ({text})' if text else ''
+
+
+def acquire_domain(preferred: Optional[int] = None, *, namespace: str = '',
+                   holder: str = '', source: str = '--domain') -> tuple[int, IO[str]]:
+    """A ROS domain id and its lock, held until the lock is closed.
+
+    ``preferred`` is taken as is, or refused (SessionError) when another GINKO graph on this
+    machine holds it in the same ``namespace`` (graphs in different namespaces share a domain
+    without crosstalk); ``source`` names where it came from for that message (``--domain``,
+    ``ROS_DOMAIN_ID``). Without it, the first domain from 42 up that no GINKO graph holds in
+    any namespace: a private domain. ``holder`` (a run folder) is written into the lock so
+    that a refusal can say who holds it.
+    """
+    namespace = check_namespace(namespace)
     DOMAIN_LOCK_DIR.mkdir(parents=True, exist_ok=True)
     candidates = [preferred] if preferred is not None else [
         *range(42, MAX_DOMAIN + 1), *range(1, 42)]
     for domain in candidates:
         if domain is None or not 0 <= domain <= MAX_DOMAIN:
             raise SessionError(f'ROS_DOMAIN_ID must be 0..{MAX_DOMAIN}, got {domain}')
-        lock = open(DOMAIN_LOCK_DIR / f'{domain}.lock', 'w')
+        if preferred is None and any(_held(p) for p in [
+                lock_path(domain), *DOMAIN_LOCK_DIR.glob(f'{domain}@*.lock')]):
+            continue  # a graph uses it, in some namespace: not private
+        path = lock_path(domain, namespace)
+        lock = open(path, 'a+')  # not 'w': a refused opener must not erase the holder's line
         try:
             fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             lock.close()
             if preferred is not None:
-                raise SessionError(f'domain {domain} is held by another GINKO session on this '
-                                   f'machine; choose another with --domain') from None
+                where = f' in namespace {namespace}' if namespace else ''
+                other = ('choose another with --domain' if source == '--domain' else
+                         f'pass --domain N, another --namespace, or unset {source}')
+                raise SessionError(f'domain {domain} ({source}) is held by another GINKO graph '
+                                   f'on this machine{where}{_holder(path)}; {other}') from None
             continue
+        lock.truncate(0)
+        lock.write(f'{holder} pid {os.getpid()}\n' if holder else f'pid {os.getpid()}\n')
+        lock.flush()
         return domain, lock
     raise SessionError('every ROS domain 0..232 is held by a GINKO session on this machine')
 
@@ -120,6 +182,8 @@ class GinkoSession:
     Args:
         out: the run folder: logs, the learner's journal, the bag, session.json.
         domain: ROS_DOMAIN_ID; None picks a free one (42 first).
+        domain_source: where ``domain`` came from, for the refusal when another graph holds
+            it (``--domain``, or ``ROS_DOMAIN_ID`` when it is the user's environment's).
         world: a world name or path for the simulator.
         params: the params YAML for every node (ROS 2 params-file format).
         record: start the recorder (needs ginko_bag).
@@ -134,16 +198,24 @@ class GinkoSession:
             see ``ginko_commander.robot_run``. The robot is never reset.
         resume: with ``robot``, an earlier robot run folder whose journal the learner starts
             from (copied; same robot file).
+        namespace: every node, topic, service and action under ``/NAME/`` (``-r __ns:=``);
+            graphs in different namespaces share a domain without crosstalk. '': none.
+        foxglove: a TCP port: serve the graph's topics over the Foxglove WebSocket protocol
+            there (``ginko_bag.foxglove_node``; 0: any free port), on localhost only unless
+            ``localhost_only`` is false. None: no live view.
     """
 
     def __init__(self, *, out: Path | str, domain: Optional[int] = None,
+                 domain_source: str = '--domain',
                  world: Optional[str] = None, params: Optional[Path | str] = None,
                  record: bool = True, localhost_only: bool = True,
                  overrides: Optional[dict[str, dict]] = None,
                  python: str = sys.executable, restart: bool = True,
                  max_restarts: int = 5, cpu_affinity: str = 'off',
                  robot: Optional[Path | str] = None,
-                 resume: Optional[Path | str] = None) -> None:
+                 resume: Optional[Path | str] = None, namespace: str = '',
+                 foxglove: Optional[int] = None) -> None:
+        self.namespace = check_namespace(namespace)
         self.out = Path(out).resolve()
         self.params = Path(params).resolve() if params else default_params_file()
         if not self.params.is_file():
@@ -151,7 +223,8 @@ class GinkoSession:
         self._check_params(self.params)
         self.cpu_affinity = cpu_affinity
         self.cpus = lockstep_cpus(cpu_affinity, os.sched_getaffinity(0))
-        self._preferred_domain = domain
+        self.requested_domain = domain
+        self.domain_source = domain_source
         self.domain: Optional[int] = None
         self._domain_lock: Optional[IO[str]] = None
         self.localhost_only = localhost_only
@@ -177,6 +250,13 @@ class GinkoSession:
         if self.record:
             overrides.setdefault('ginko_recorder', {})['output'] = str(self.out / 'bag')
             self.nodes.append(NodeProcess('ginko_recorder', 'ginko_bag.recorder_node'))
+        self.foxglove = foxglove
+        if foxglove is not None:
+            if not 0 <= foxglove <= 65535:
+                raise SessionError(f'the Foxglove port must be 0..65535, got {foxglove}')
+            overrides.setdefault('ginko_foxglove', {}).update(
+                port=foxglove, host='127.0.0.1' if localhost_only else '0.0.0.0')
+            self.nodes.append(NodeProcess('ginko_foxglove', 'ginko_bag.foxglove_node'))
         for node in self.nodes:
             node.parameters = overrides.get(node.name, {})
         self.events: list[str] = []
@@ -227,9 +307,17 @@ class GinkoSession:
         env['RCUTILS_COLORIZED_OUTPUT'] = '0'
         return env
 
+    def name(self, name: str) -> str:
+        """A GINKO name (``/ginko/plan``) as this graph has it (``/NAME/ginko/plan``)."""
+        return f'{self.namespace}/{name.lstrip("/")}'
+
+    def ros_args(self) -> list[str]:
+        """``--ros-args`` remaps of every process of the graph (its namespace)."""
+        return ['-r', f'__ns:={self.namespace}'] if self.namespace else []
+
     def _command(self, node: NodeProcess) -> list[str]:
         cmd = [self.python, '-m', node.module, '--ros-args', '-r', f'__node:={node.name}',
-               '--params-file', str(self.params)]
+               *self.ros_args(), '--params-file', str(self.params)]
         for key, value in node.parameters.items():
             cmd += ['-p', f'{key}:={_param_literal(value)}']
         return cmd
@@ -267,7 +355,9 @@ class GinkoSession:
     # --- life cycle -------------------------------------------------------------------------
     def start(self, timeout: float = 60.0) -> None:
         """Start every node and wait until every service and action answers."""
-        self.domain, self._domain_lock = acquire_domain(self._preferred_domain)
+        self.domain, self._domain_lock = acquire_domain(
+            self.requested_domain, namespace=self.namespace, holder=f'run folder {self.out}',
+            source=self.domain_source)
         (self.out / 'logs').mkdir(parents=True, exist_ok=True)
         for node in self.nodes:
             self._launch(node)
@@ -292,7 +382,7 @@ class GinkoSession:
     def wait_ready(self, timeout: float) -> float:
         """Block until every service and the navigation action answer; return seconds taken."""
         start = time.monotonic()
-        probe = _Probe(self.domain)
+        probe = _Probe(self.domain, self.namespace)
         try:
             pending = list(SERVICES) + list(ACTIONS) + ([RECORDER_READY] if self.record else [])
             while pending:
@@ -356,7 +446,7 @@ class GinkoSession:
         """Reset a restarted simulator once it answers: its start configuration went out
         before the learner and the recorder matched it, and without it the first step would
         not be an experience."""
-        probe = _Probe(self.domain)
+        probe = _Probe(self.domain, self.namespace)
         try:
             deadline = time.monotonic() + timeout
             while time.monotonic() < deadline and not (
@@ -393,9 +483,10 @@ class GinkoSession:
             self._domain_lock = None
 
     def _write_session_file(self) -> None:
-        info = {'domain': self.domain, 'out': str(self.out), 'params': str(self.params),
+        info = {'domain': self.domain, 'namespace': self.namespace, 'out': str(self.out),
+                'params': str(self.params),
                 'localhost_only': self.localhost_only, 'record': self.record,
-                'cpu_affinity': self.cpu_affinity,
+                'cpu_affinity': self.cpu_affinity, 'foxglove': self.foxglove,
                 'robot': self.robot_run.session_info() if self.robot_run else None,
                 'nodes': {n.name: {'pid': n.process.pid if n.process else None,
                                    'restarts': n.restarts, 'parameters': n.parameters,
@@ -425,7 +516,7 @@ class GinkoSession:
 class _Probe:
     """An rclpy context of its own on the session's domain, to ask whether services answer."""
 
-    def __init__(self, domain: int) -> None:
+    def __init__(self, domain: int, namespace: str = '') -> None:
         import rclpy
         from rclpy.context import Context
         from rclpy.signals import SignalHandlerOptions
@@ -434,21 +525,25 @@ class _Probe:
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain,
                    signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('ginko_session_probe', context=self.context)
+        self.node = rclpy.create_node('ginko_session_probe', context=self.context,
+                                      namespace=namespace or None)
+        self._namespace = namespace
         self._clients: dict = {}
 
     def ready(self, name: str) -> bool:
         if name in ACTIONS:
             from rclpy.action import ActionClient
             from ginko_msgs.action import NavigateToRegion
-            client = self._clients.get(name) or ActionClient(self.node, NavigateToRegion, name)
+            client = self._clients.get(name) or ActionClient(self.node, NavigateToRegion,
+                                                             name.lstrip('/'))
             self._clients[name] = client
             return client.wait_for_server(timeout_sec=0.2)
         from ginko_msgs import srv
         kinds = {'/ginko/sim/get_world': srv.GetWorld, '/ginko/sim/reset': srv.Reset,
                  '/ginko/classify': srv.Classify, '/ginko/get_model': srv.GetModel,
                  '/ginko/relearn': srv.Relearn, '/ginko/plan': srv.Plan}
-        client = self._clients.get(name) or self.node.create_client(kinds[name], name)
+        client = self._clients.get(name) or self.node.create_client(kinds[name],
+                                                                    name.lstrip('/'))
         self._clients[name] = client
         return client.wait_for_service(timeout_sec=0.2)
 
@@ -457,7 +552,7 @@ class _Probe:
         SessionError with the adapter's reason after ``timeout`` s."""
         from ginko_msgs.srv import GetWorld
         client = self._clients.get('/ginko/sim/get_world') or self.node.create_client(
-            GetWorld, '/ginko/sim/get_world')
+            GetWorld, 'ginko/sim/get_world')
         executor = self._rclpy.executors.SingleThreadedExecutor(context=self.context)
         executor.add_node(self.node)
         from ginko_ros.calls import call_idempotent
@@ -480,10 +575,11 @@ class _Probe:
     def recorder_follows_streams(self) -> bool:
         """Whether the recorder subscribed to the configuration and action streams (it finds
         topics by polling, so it may join a moment after the others)."""
-        recorder = [i for i in self.node.get_subscriptions_info_by_topic('/ginko/configuration')
-                    if i.node_name == 'ginko_recorder']
-        actions = [i for i in self.node.get_subscriptions_info_by_topic('/ginko/executed_action')
-                   if i.node_name == 'ginko_recorder']
+        ns = self._namespace
+        recorder = [i for i in self.node.get_subscriptions_info_by_topic(
+            f'{ns}/ginko/configuration') if i.node_name == 'ginko_recorder']
+        actions = [i for i in self.node.get_subscriptions_info_by_topic(
+            f'{ns}/ginko/executed_action') if i.node_name == 'ginko_recorder']
         return bool(recorder and actions)
 
     def reset(self) -> None:
@@ -492,7 +588,7 @@ class _Probe:
 
         from ginko_ros.calls import call_again, spinning
         client = self._clients.get('/ginko/sim/reset') or self.node.create_client(
-            Reset, '/ginko/sim/reset')
+            Reset, 'ginko/sim/reset')
         executor = self._rclpy.executors.SingleThreadedExecutor(context=self.context)
         executor.add_node(self.node)
         # An answer can be lost right after discovery: asked again every 2 s, three times.

@@ -55,19 +55,19 @@ class ExplorerNode(Node):
                         '(flow control: reliable keep-last queues drop what a slow reader has '
                         'not taken); 0: no flow control',
             integer_range=[IntegerRange(from_value=0, to_value=100_000_000, step=1)]))
-        self._pub = self.create_publisher(ActionCommand, '/ginko/action_command', qos.STREAM)
+        self._pub = self.create_publisher(ActionCommand, 'ginko/action_command', qos.STREAM)
         self._sim_step = 0
         self._learner_step: int | None = None
-        self.create_subscription(LearnerStatus, '/ginko/learner/status', self._on_status,
+        self.create_subscription(LearnerStatus, 'ginko/learner/status', self._on_status,
                                  qos.STATUS)
-        self._status = self.create_publisher(String, '/ginko/explorer/status', qos.LATCHED)
+        self._status = self.create_publisher(String, 'ginko/explorer/status', qos.LATCHED)
         # Both lock-step topics as bytes (ginko_ros.cdr): rclpy's message conversions were
         # most of the explorer's own time per step.
-        self.create_subscription(ExecutedAction, '/ginko/executed_action', self._on_raw_executed,
+        self.create_subscription(ExecutedAction, 'ginko/executed_action', self._on_raw_executed,
                                  qos.STREAM, raw=True)
         self.commands = CommandEncoder('explorer')
         self._undecodable = UndecodableLog(self.get_logger(), CdrError)
-        self._world = self.create_client(GetWorld, '/ginko/sim/get_world')
+        self._world = self.create_client(GetWorld, 'ginko/sim/get_world')
         self._answered: int | None = None
         self.rejected = 0
         self.refused = 0  # the newest command refused (a robot's geofence, say)

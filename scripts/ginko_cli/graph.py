@@ -14,11 +14,29 @@ DEFAULT_GOAL = ([8.0, 8.0], [9.5, 9.5])  # the paper's far corner in the default
 HOME_GOAL = ([0.5, 0.5], [1.5, 1.5])
 
 
+def add_namespace_argument(parser) -> None:
+    parser.add_argument('--namespace', default='', metavar='NAME',
+                        help='the graph\'s ROS namespace: every GINKO name under /NAME/ '
+                             '(/NAME/ginko/plan); graphs in different namespaces share a '
+                             'domain without crosstalk. Default: none (/ginko/...)')
+
+
+def namespace_of(args) -> str:
+    """--namespace as ROS writes it ('' or '/NAME'); CommandError when it is no ROS name."""
+    from ginko_commander.session import SessionError, check_namespace
+    try:
+        return check_namespace(getattr(args, 'namespace', ''))
+    except SessionError as err:
+        raise CommandError(f'--namespace: {err}') from None
+
+
 def add_graph_arguments(parser) -> None:
+    add_namespace_argument(parser)
     parser.add_argument('--out', type=Path, default=None,
                         help='run folder (logs, memory, bag); default runs/<date-time>')
     parser.add_argument('--domain', type=int, default=None,
-                        help='ROS_DOMAIN_ID 0..232; default: a free one from 42 up')
+                        help='ROS_DOMAIN_ID 0..232; default (up): an exported ROS_DOMAIN_ID, '
+                             'else a free one from 42 up')
     parser.add_argument('--world', default=None,
                         help='world name (default, noisy, ranges, diffdrive) or path to a world YAML')
     parser.add_argument('--robot', type=Path, default=None, metavar='FILE',
@@ -30,7 +48,12 @@ def add_graph_arguments(parser) -> None:
                         help='override one parameter, e.g. ginko_learner.boundary=liberal')
     parser.add_argument('--no-record', action='store_true', help='do not record a bag')
     parser.add_argument('--all-interfaces', action='store_true',
-                        help='discover beyond localhost (default: localhost only)')
+                        help='discover beyond localhost, and serve --foxglove on every '
+                             'interface (default: localhost only)')
+    parser.add_argument('--foxglove', type=int, nargs='?', const=8765, default=None,
+                        metavar='PORT',
+                        help='a live view: serve the graph\'s topics over the Foxglove '
+                             'WebSocket protocol on PORT (default 8765) for the Foxglove app')
     parser.add_argument('--cpu-affinity', choices=('auto', 'lockstep', 'off'), default='auto',
                         help='lockstep: the simulator and the explorer on one core, the other '
                              'nodes on the rest (faster lock-step on few cores); auto: lockstep '
@@ -62,21 +85,42 @@ def parse_overrides(items: list[str]) -> dict[str, dict]:
     return overrides
 
 
-def make_session(args):
+def environment_domain() -> int | None:
+    """The user's exported ROS_DOMAIN_ID, None when unset or empty; CommandError when it is
+    not a domain Fast DDS can open."""
+    value = os.environ.get('ROS_DOMAIN_ID', '').strip()
+    if not value:
+        return None
+    if not value.isdigit() or not 0 <= int(value) <= 232:
+        raise CommandError(f'ROS_DOMAIN_ID must be 0..232 (Fast DDS limit), got {value!r}; '
+                           f'unset it or pass --domain')
+    return int(value)
+
+
+def make_session(args, *, user_domain: bool = False):
+    """The session the arguments describe. ``user_domain``: without --domain, the graph goes
+    on the exported ROS_DOMAIN_ID (``up``: a ROS user's ``ros2`` CLI in the same shell sees
+    it); otherwise, and with neither, on a free domain."""
     from ginko_commander.session import GinkoSession, SessionError
     if args.domain is not None and not 0 <= args.domain <= 232:
         raise CommandError(f'--domain must be 0..232 (Fast DDS limit), got {args.domain}')
+    domain, source = args.domain, '--domain'
+    if domain is None and user_domain:
+        domain, source = environment_domain(), 'ROS_DOMAIN_ID'
     if args.params is not None and not args.params.is_file():
         raise CommandError(f'--params {args.params}: no such file')
     resume = getattr(args, 'resume', None)
     if resume is not None and args.robot is None:
         raise CommandError('--resume needs --robot FILE: the robot file of the run resumed')
     try:
-        return GinkoSession(out=run_folder(args.out), domain=args.domain, world=args.world,
+        return GinkoSession(out=run_folder(args.out), domain=domain, domain_source=source,
+                            world=args.world,
                             params=args.params, record=not args.no_record,
                             localhost_only=not args.all_interfaces,
                             overrides=parse_overrides(args.set),
-                            cpu_affinity=args.cpu_affinity, robot=args.robot, resume=resume)
+                            cpu_affinity=args.cpu_affinity, robot=args.robot, resume=resume,
+                            namespace=namespace_of(args),
+                            foxglove=getattr(args, 'foxglove', None))
     except SessionError as err:
         raise CommandError(str(err)) from err
 
@@ -97,8 +141,10 @@ def goal_words(lower, upper) -> str:
     return ' '.join(f'{v:g}' for v in list(lower) + list(upper))
 
 
-def cli_lines(domain: int, robot=None) -> str:
+def cli_lines(domain: int, robot=None, namespace: str = '') -> str:
     lo, hi = DEFAULT_GOAL if robot is None else robot_goal(robot)
+    ns = namespace
+    ginko = f' --namespace {ns.lstrip("/")}' if ns else ''
     if robot is not None:
         yaml_lo, yaml_hi = ('[' + ', '.join(f'{v:g}'.replace('inf', '.inf') for v in bounds)
                             + ']' for bounds in (lo, hi))
@@ -106,26 +152,28 @@ def cli_lines(domain: int, robot=None) -> str:
             f'In another shell (the goal: one lower bound per sensor '
             f'{list(robot.sensor_names)}, then one upper bound each):',
             f'  eval "$(scripts/ginko env --domain {domain})"',
-            '  ros2 action send_goal --feedback /ginko/navigate '
+            f'  ros2 action send_goal --feedback {ns}/ginko/navigate '
             f'ginko_msgs/action/NavigateToRegion "{{goal_lower: {yaml_lo}, goal_upper: '
             f'{yaml_hi}}}"',
-            f'  scripts/ginko plan --domain {domain} --goal {goal_words(lo, hi)}',
-            f'  scripts/ginko navigate --domain {domain} --goal {goal_words(lo, hi)}',
+            f'  scripts/ginko plan --domain {domain}{ginko} --goal {goal_words(lo, hi)}',
+            f'  scripts/ginko navigate --domain {domain}{ginko} --goal {goal_words(lo, hi)}',
         ])
     return '\n'.join([
         'In another shell (a full ROS 2 install works too; see README):',
         f'  eval "$(scripts/ginko env --domain {domain})"',
-        '  ros2 service call /ginko/plan ginko_msgs/srv/Plan '
+        f'  ros2 service call {ns}/ginko/plan ginko_msgs/srv/Plan '
         f'"{{goal_lower: {lo}, goal_upper: {hi}, start: [1.0, 1.0]}}"',
-        '  ros2 action send_goal --feedback /ginko/navigate ginko_msgs/action/NavigateToRegion '
+        f'  ros2 action send_goal --feedback {ns}/ginko/navigate '
+        'ginko_msgs/action/NavigateToRegion '
         f'"{{goal_lower: {lo}, goal_upper: {hi}}}"',
-        f'  scripts/ginko plan --domain {domain} --goal 8 8 9.5 9.5 --start 1 1',
-        f'  scripts/ginko navigate --domain {domain} --goal 8 8 9.5 9.5',
+        f'  scripts/ginko plan --domain {domain}{ginko} --goal 8 8 9.5 9.5 --start 1 1',
+        f'  scripts/ginko navigate --domain {domain}{ginko} --goal 8 8 9.5 9.5',
     ])
 
 
-def find_domain(domain: int | None) -> int:
-    """The domain of the graph to talk to: --domain, ROS_DOMAIN_ID, or the newest run's."""
+def find_domain(domain: int | None, namespace: str = '') -> int:
+    """The domain of the graph to talk to: --domain, ROS_DOMAIN_ID, or the newest run's (in
+    ``namespace``)."""
     if domain is not None:
         if not 0 <= domain <= 232:
             raise CommandError(f'--domain must be 0..232, got {domain}')
@@ -133,8 +181,10 @@ def find_domain(domain: int | None) -> int:
     if os.environ.get('ROS_DOMAIN_ID', '').isdigit():
         return int(os.environ['ROS_DOMAIN_ID'])
     sessions = sorted((ROOT / 'runs').glob('*/session.json'), key=lambda p: p.stat().st_mtime)
-    if sessions:
-        return int(json.loads(sessions[-1].read_text())['domain'])
+    for path in reversed(sessions):
+        info = json.loads(path.read_text())
+        if info.get('namespace', '') == namespace:
+            return int(info['domain'])
     raise CommandError('no --domain given, ROS_DOMAIN_ID unset and no run found: start '
                        '`scripts/ginko up` first')
 

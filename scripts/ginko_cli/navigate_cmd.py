@@ -4,7 +4,8 @@ from __future__ import annotations
 import argparse
 
 from ginko_cli import CommandError
-from ginko_cli.graph import accept_infinite_bounds, find_domain, parse_goal
+from ginko_cli.graph import (accept_infinite_bounds, add_namespace_argument, find_domain,
+                             namespace_of, parse_goal)
 from ginko_learner.box import format_box
 
 
@@ -19,6 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--max-explore-steps', type=int, default=0)
     parser.add_argument('--ask-for-assistance', action='store_true')
     parser.add_argument('--domain', type=int, default=None)
+    add_namespace_argument(parser)
     parser.add_argument('--timeout', type=float, default=600.0,
                         help='seconds to wait for the navigation to end')
 
@@ -26,8 +28,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ginko_commander import CommanderError, GinkoCommander
     lower, upper = parse_goal(args.goal)
-    domain = find_domain(args.domain)
-    with GinkoCommander(domain_id=domain, timeout=10.0) as commander:
+    namespace = namespace_of(args)
+    domain = find_domain(args.domain, namespace)
+    with GinkoCommander(domain_id=domain, timeout=10.0, namespace=namespace) as commander:
         try:
             accepted = commander.navigate(
                 lower, upper, max_steps=args.max_steps, max_replans=args.max_replans,

@@ -5,7 +5,8 @@ import argparse
 import json
 
 from ginko_cli import CommandError
-from ginko_cli.graph import accept_infinite_bounds, find_domain, parse_goal
+from ginko_cli.graph import (accept_infinite_bounds, add_namespace_argument, find_domain,
+                             namespace_of, parse_goal)
 from ginko_learner.box import format_box
 
 
@@ -20,6 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--cost', default='', choices=['', 'steps', 'expected_steps'])
     parser.add_argument('--max-depth', type=int, default=0)
     parser.add_argument('--domain', type=int, default=None)
+    add_namespace_argument(parser)
     parser.add_argument('--json', action='store_true', help='print the response as JSON')
     parser.add_argument('--timeout', type=float, default=10.0)
 
@@ -27,8 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from ginko_commander import CommanderError, GinkoCommander
     lower, upper = parse_goal(args.goal)
-    domain = find_domain(args.domain)
-    with GinkoCommander(domain_id=domain, timeout=args.timeout) as commander:
+    namespace = namespace_of(args)
+    domain = find_domain(args.domain, namespace)
+    with GinkoCommander(domain_id=domain, timeout=args.timeout, namespace=namespace) as commander:
         try:
             response = commander.plan(lower, upper, args.start, max_depth=args.max_depth,
                                       cost=args.cost)

@@ -25,6 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--domain', type=int, default=None,
                         help='ROS_DOMAIN_ID of the graph (default: ROS_DOMAIN_ID or the newest '
                         'run\'s)')
+    from ginko_cli.graph import add_namespace_argument
+    add_namespace_argument(parser)
     pace = parser.add_mutually_exclusive_group()
     pace.add_argument('--rate', type=float, default=1.0, metavar='R',
                       help='speed factor over the recorded timing (default 1: recorded speed)')
@@ -40,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ginko_bag.errors import BagError
-    from ginko_cli.graph import find_domain
+    from ginko_cli.graph import find_domain, namespace_of
     from ginko_commander.errors import CommanderError
     from ginko_commander.player import BagPlayer
     from ginko_lab.errors import LabError
@@ -59,11 +61,13 @@ def run(args: argparse.Namespace) -> int:
         raise CommandError(str(err)) from err
     if not messages:
         raise CommandError(f'{bag} holds no messages of {", ".join(topics)}')
-    domain = find_domain(args.domain)
+    namespace = namespace_of(args)
+    domain = find_domain(args.domain, namespace)
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     try:
         player = BagPlayer(domain, types, qos, wait=args.wait,
-                           depth=max(1, min(len(messages), MAX_DEPTH)), formed=formed_counts)
+                           depth=max(1, min(len(messages), MAX_DEPTH)), formed=formed_counts,
+                           namespace=namespace)
         try:
             stats = player.play(messages, rate=None if args.fast else args.rate)
         finally:

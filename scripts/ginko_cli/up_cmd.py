@@ -21,11 +21,15 @@ def say(line: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ginko_commander.session import run_until_signalled
-    session = make_session(args)
+    session = make_session(args, user_domain=True)
+    if session.domain_source == 'ROS_DOMAIN_ID' and session.requested_domain is not None:
+        say(f'using ROS_DOMAIN_ID={session.requested_domain} from your environment '
+            f'(--domain N overrides it)')
 
     def on_ready(s) -> None:
         scope = 'all interfaces' if not s.localhost_only else 'localhost only'
-        say(f'GINKO is up on ROS_DOMAIN_ID={s.domain} ({scope}); run folder {s.out}')
+        where = f' in namespace {s.namespace}' if s.namespace else ''
+        say(f'GINKO is up on ROS_DOMAIN_ID={s.domain}{where} ({scope}); run folder {s.out}')
         say('  nodes: ' + ', '.join(f'{n.name} (pid {n.process.pid})' for n in s.nodes))
         if s.cpus_line():
             say('  ' + s.cpus_line())
@@ -35,7 +39,12 @@ def run(args: argparse.Namespace) -> int:
                 f'{list(robot.sensor_names)}, actions {list(robot.action_names)}'
                 + (f'; resumed from {s.robot_run.resumed_from}' if s.robot_run.resumed_from
                    else ''))
-        say(cli_lines(s.domain, robot))
+        if s.foxglove is not None:
+            host = 'localhost' if s.localhost_only else '<this machine>'
+            say(f'  live view: Foxglove app, Open connection, Foxglove WebSocket, '
+                f'ws://{host}:{s.foxglove}' + (' (port 0: see logs/ginko_foxglove.log)'
+                                               if s.foxglove == 0 else ''))
+        say(cli_lines(s.domain, robot, s.namespace))
         say('Ctrl-C (or SIGTERM) stops everything.')
 
     say(f'starting GINKO in {session.out} ...')

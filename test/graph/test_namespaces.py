@@ -1,0 +1,72 @@
+"""Namespaces (issue #21 item 4): two graphs side by side on one domain, without crosstalk."""
+from __future__ import annotations
+
+import subprocess
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+REPO = Path(__file__).resolve().parents[2]
+NODES = {'ginko_sim', 'ginko_learner', 'ginko_planner', 'ginko_monitor', 'ginko_recorder'}
+
+
+def test_two_namespaced_graphs_share_a_domain_and_each_learns_only_its_own_steps(
+        ginko_up_on, ros_domain, ros_env, graph):
+    from ginko_bag.reader import BagReader
+    from ginko_msgs.msg import ActionCommand, LearnerStatus
+    from ginko_ros import qos
+
+    ups = {ns: ginko_up_on(ros_domain, ns, ros_env, '--namespace', ns) for ns in ('a', 'b')}
+    for up in ups.values():
+        up.wait_ready()
+    assert any(line.startswith(f'GINKO is up on ROS_DOMAIN_ID={ros_domain} in namespace /a ')
+               for line in ups['a'].lines), ups['a'].lines
+    assert any('ros2 service call /a/ginko/plan' in line for line in ups['a'].lines)
+    assert ups['b'].session()['namespace'] == '/b'
+
+    names = set(graph.node.get_node_names_and_namespaces())
+    for ns in ('/a', '/b'):
+        assert {(n, ns) for n in NODES} <= names, names
+    assert not [t for t, _ in graph.node.get_topic_names_and_types()
+                if t.startswith('/ginko/')]  # nothing left in the root namespace
+
+    # Both at once: a takes 3 steps, b 5, interleaved.
+    pubs = {ns: graph.node.create_publisher(ActionCommand, f'/{ns}/ginko/action_command',
+                                            qos.STREAM) for ns in ups}
+    status: dict[str, LearnerStatus] = {}
+    for ns in ups:
+        graph.node.create_subscription(LearnerStatus, f'/{ns}/ginko/learner/status',
+                                       lambda m, ns=ns: status.__setitem__(ns, m), qos.STATUS)
+    graph.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()), 10.0,
+                     'both simulators')
+    for k in range(1, 6):
+        for ns, steps in (('a', 3), ('b', 5)):
+            if k <= steps:
+                command = ActionCommand(action='move_right', id=k, source='test')
+                command.header.stamp = graph.node.get_clock().now().to_msg()
+                pubs[ns].publish(command)
+    graph.spin_until(lambda: status.get('a') and status['a'].experiences >= 3 and
+                     status.get('b') and status['b'].experiences >= 5, 30.0, 'both learners')
+    graph.spin_until(lambda: False, 1.0)  # nothing more arrives
+    assert (status['a'].experiences, status['b'].experiences) == (3, 5)
+
+    # The CLI clients find each graph by its namespace; a third `up` in namespace a is refused.
+    for ns in ('a', 'b'):
+        out = subprocess.run([str(REPO / 'scripts' / 'ginko'), 'plan', '--domain',
+                              str(ros_domain), '--namespace', ns, '--goal', '8', '8', '9.5',
+                              '9.5', '--start', '1', '1', '--json'], env=ros_env,
+                             capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stdout + out.stderr
+    third = ginko_up_on(ros_domain, 'a2', ros_env, '--namespace', 'a')
+    assert third.proc.wait(timeout=120) == 2
+    assert any(f'domain {ros_domain} (--domain) is held by another GINKO graph on this '
+               f'machine in namespace /a' in line for line in third.lines), third.lines
+
+    for ns, up in ups.items():
+        assert up.stop() == 0
+        with BagReader(up.out / 'bag') as bag:
+            topics = {t.name for t in bag.topics}
+        assert f'/{ns}/ginko/configuration' in topics
+        assert all(t.startswith(f'/{ns}/') for t in topics), topics
