@@ -14,6 +14,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-mcap</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
+  <exec_depend>python3-foxglove-sdk</exec_depend>
 
   <test_depend>ginko_msgs</test_depend>
   <test_depend>visualization_msgs</test_depend>

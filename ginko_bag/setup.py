@@ -21,6 +21,7 @@ setup(
     entry_points={
         'console_scripts': [
             'recorder_node = ginko_bag.recorder_node:main',
+            'foxglove_node = ginko_bag.foxglove_node:main',
         ],
     },
 )
