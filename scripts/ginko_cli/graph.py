@@ -27,7 +27,7 @@ def namespace_of(args) -> str:
     try:
         return check_namespace(getattr(args, 'namespace', ''))
     except SessionError as err:
-        raise CommandError(f'--namespace: {err}') from None
+        raise CommandError(str(err)) from None
 
 
 def add_graph_arguments(parser) -> None:

@@ -70,3 +70,33 @@ def test_two_namespaced_graphs_share_a_domain_and_each_learns_only_its_own_steps
             topics = {t.name for t in bag.topics}
         assert f'/{ns}/ginko/configuration' in topics
         assert all(t.startswith(f'/{ns}/') for t in topics), topics
+
+
+@pytest.mark.parametrize('name', ['1robot', 'robot-1', 'a//b', 'a__b'])
+def test_up_refuses_a_namespace_ros_cannot_name(name, tmp_path, ros_env):
+    out = subprocess.run([str(REPO / 'scripts' / 'ginko'), 'up', '--namespace', name, '--out',
+                          str(tmp_path / 'run')], env=ros_env, capture_output=True, text=True,
+                         timeout=120)
+    assert out.returncode == 2, out.stdout + out.stderr
+    assert out.stderr.startswith(f'ginko up: namespace {name!r} is not a ROS 2 namespace'), \
+        out.stderr
+    assert 'Traceback' not in out.stdout + out.stderr
+    assert not (tmp_path / 'run' / 'logs').exists()
+
+
+def test_the_session_names_every_process_into_its_namespace_and_serves_foxglove_as_asked(
+        tmp_path):
+    from ginko_commander.session import GinkoSession
+
+    session = GinkoSession(out=tmp_path / 'run', namespace='robot1/arm', foxglove=9000,
+                           localhost_only=False, record=False)
+    assert session.namespace == '/robot1/arm'
+    assert session.name('/ginko/plan') == '/robot1/arm/ginko/plan'
+    for node in session.nodes:
+        command = session._command(node)
+        assert command[command.index('--ros-args'):][:5] == [
+            '--ros-args', '-r', f'__node:={node.name}', '-r', '__ns:=/robot1/arm']
+    assert session.node('ginko_foxglove').parameters == {'port': 9000, 'host': '0.0.0.0'}
+    plain = GinkoSession(out=tmp_path / 'plain', record=False)
+    assert plain.name('/ginko/plan') == '/ginko/plan' and plain.ros_args() == []
+    assert all('__ns:=' not in ' '.join(plain._command(n)) for n in plain.nodes)
