@@ -398,8 +398,9 @@ class GinkoSession:
                 if pending == [RECORDER_READY] and probe.recorder_follows_streams():
                     pending = []
                 if pending and time.monotonic() - start > timeout:
+                    names = [self.name(n) if n.startswith('/') else n for n in pending]
                     raise SessionError(f'not ready after {timeout:.0f} s: '
-                                       f'{", ".join(pending)} do not answer')
+                                       f'{", ".join(names)} do not answer')
             if self.robot_run is not None:  # never reset: wait until every sensor has read
                 probe.wait_for_world(max(timeout - (time.monotonic() - start), 1.0))
             else:
