@@ -125,7 +125,19 @@ class OpenBag:
     schemas: dict[str, tuple[str, str]]
     summaries: list[Any] = field(default_factory=list)
     cpu_seconds: float = 0.0
+    namespace: str = ''
+    """A namespaced graph's bag (``/NAME/ginko/...``): ``/NAME``; ``topics`` and every column
+    then go by the lab's names (``/ginko/...``), ``recorded`` gives the bag's."""
     _reader: Any = None
+
+    def local(self, topic: str) -> str:
+        """A recorded topic name by the lab's name (the graph's namespace left out)."""
+        ns = self.namespace
+        return topic[len(ns):] if ns and topic.startswith(ns + '/') else topic
+
+    def recorded(self, topic: str) -> str:
+        """The recorded name of a topic of the lab's name."""
+        return self.namespace + topic
 
     @property
     def complete(self) -> bool:
@@ -187,7 +199,7 @@ def open_bag(path: Path, *, salvage: bool = False) -> OpenBag:
         reader = bag.reader  # refuses a truncated bag unless salvage
         bag.topics = {t.name: t.type for t in reader.topics}
         bag.schemas = reader.schemas
-        return bag
+        return _in_namespace(bag)
     try:
         for state in files:
             with open(state.path, 'rb') as stream:
@@ -203,6 +215,19 @@ def open_bag(path: Path, *, salvage: bool = False) -> OpenBag:
     except (OSError, ValueError, UnicodeDecodeError, KeyError, struct.error) as err:
         bag.reader  # noqa: B018 - let ginko_bag say what is wrong with the file
         raise LabError(f'{path}: unreadable MCAP summary ({err})') from err
+    return _in_namespace(bag)
+
+
+def _in_namespace(bag: OpenBag) -> OpenBag:
+    """A bag of one namespaced graph (``scripts/ginko up --namespace NAME``: every topic
+    ``/NAME/ginko/...``, no ``/ginko/configuration``) read by the lab's topic names."""
+    if CONFIGURATION_TOPIC in bag.topics:
+        return bag
+    prefixes = {t[:-len(CONFIGURATION_TOPIC)] for t in bag.topics
+                if t.endswith(CONFIGURATION_TOPIC)}
+    if len(prefixes) == 1:
+        bag.namespace = prefixes.pop()
+        bag.topics = {bag.local(t): kind for t, kind in bag.topics.items()}
     return bag
 
 
@@ -211,7 +236,10 @@ def read_topics(bag: OpenBag, topics: Sequence[str]) -> tuple[dict[str, TopicCol
     columns = read_columns(bag, topics)
     if columns is not None:
         return columns, True
-    return columns_from_messages(bag.reader.messages(topics=list(topics)), topics), False
+    messages = bag.reader.messages(topics=[bag.recorded(t) for t in topics])
+    if bag.namespace:
+        messages = ((bag.local(m.topic), m.data, m.log_time) for m in messages)
+    return columns_from_messages(messages, topics), False
 
 
 def read_bag_columns(path: Path, topics: Sequence[str], *, salvage: bool = False
@@ -241,7 +269,8 @@ def read_columns(bag: OpenBag, topics: Sequence[str]) -> Optional[dict[str, Topi
         for state, summary in zip(bag.files, bag.summaries):
             if not summary.chunk_indexes or summary.statistics is None:
                 return None
-            channels = {cid: c.topic for cid, c in summary.channels.items() if c.topic in found}
+            channels = {cid: bag.local(c.topic) for cid, c in summary.channels.items()
+                        if bag.local(c.topic) in found}
             expected = {cid: summary.statistics.channel_message_counts.get(cid, 0)
                         for cid in channels}
             counted = dict.fromkeys(channels, 0)

@@ -34,7 +34,7 @@ def world_obstacles(bag: OpenBag, sensors: Sequence[str],
         data = column.messages[int(column.log_times.argmax())]
     else:
         last = None
-        for message in bag.reader.messages(topics=[WORLD_MARKERS_TOPIC]):
+        for message in bag.reader.messages(topics=[bag.recorded(WORLD_MARKERS_TOPIC)]):
             last = message
         if last is None:
             return None

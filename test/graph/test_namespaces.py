@@ -15,6 +15,7 @@ NODES = {'ginko_sim', 'ginko_learner', 'ginko_planner', 'ginko_monitor', 'ginko_
 def test_two_namespaced_graphs_share_a_domain_and_each_learns_only_its_own_steps(
         ginko_up_on, ros_domain, ros_env, graph):
     from ginko_bag.reader import BagReader
+    from ginko_lab.relearn import relearn_bag
     from ginko_msgs.msg import ActionCommand, LearnerStatus
     from ginko_ros import qos
 
@@ -70,6 +71,11 @@ def test_two_namespaced_graphs_share_a_domain_and_each_learns_only_its_own_steps
             topics = {t.name for t in bag.topics}
         assert f'/{ns}/ginko/configuration' in topics
         assert all(t.startswith(f'/{ns}/') for t in topics), topics
+        # ... and relearns as a bag of the root namespace does (ginko_lab reads it by the
+        # lab's names): exactly the steps this graph took.
+        result, opened, _ = relearn_bag(up.out / 'bag')
+        assert opened.namespace == f'/{ns}'
+        assert result.experiences == {'a': 3, 'b': 5}[ns]
 
 
 @pytest.mark.parametrize('name', ['1robot', 'robot-1', 'a//b', 'a__b'])
