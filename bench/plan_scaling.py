@@ -84,7 +84,7 @@ def grid_model(n_regions: int, dim: int, *, blocked: float = 0.1,
 
 
 def default_world_model() -> dict[str, list[CharacteristicRegion]]:
-    """The correct model of the default world (as in test/planner/conftest.py)."""
+    """The correct model of the default world (as in test/helpers/planner_world.py)."""
     def b(xlo, xhi, ylo, yhi):
         return Box((xlo, ylo), (xhi, yhi))
     spec = {

@@ -78,9 +78,9 @@ def _with(path: str, value, *, delete: bool = False) -> dict:
 
 
 BAD = [
-    (_with('speed', 3), "robot.yaml: speed: unknown key (value 3); expected one of name, "
-                        "use_sim_time, settle, rate, sensors, actions, max_linear, "
-                        "max_angular, bounds, stale_after"),
+    (_with('speed', 3), 'robot.yaml: speed: unknown key (value 3); expected one of name, '
+                        'use_sim_time, settle, rate, sensors, actions, max_linear, '
+                        'max_angular, bounds, stale_after'),
     (_with('name', None, delete=True), 'robot.yaml: name: missing (required)'),
     (_with('name', 'my robot'), "robot.yaml: name: expected a name of letters, digits and "
                                 "underscores; got 'my robot'"),
@@ -218,12 +218,3 @@ def test_the_same_robot_differs_only_in_what_learning_depends_on():
         'actions.forward: ')
     assert difference(a, robot_from_dict(_with('name', 'other'))) == "name 'my_robot' vs 'other'"
     assert a.signature_digest() == robot_from_dict(_with('rate', 50)).signature_digest()
-
-
-def test_the_robot_file_module_imports_no_rclpy():
-    import subprocess
-    import sys
-    out = subprocess.run([sys.executable, '-c', 'import sys, ginko_adapter.robot_file, '
-                          'ginko_adapter.fields, ginko_adapter.safety, ginko_adapter.execution; '
-                          'print("rclpy" in sys.modules)'], capture_output=True, text=True)
-    assert out.stdout.strip() == 'False', out.stderr

@@ -10,6 +10,8 @@ from typing import Any, Callable, Iterator
 
 import pytest
 
+from helpers import streams
+
 CONFIGURATION = 'ginko_msgs/msg/Configuration'
 MARKER_ARRAY = 'visualization_msgs/msg/MarkerArray'
 
@@ -58,18 +60,10 @@ def start_recorder(ros_env: dict[str, str], python: str,
             process.popen.wait(timeout=10)
 
 
-
-
 @pytest.fixture(scope='session')
 def typestore() -> Any:
     """A rosbags typestore with Jazzy's types plus ginko_msgs, built from the installed .msg."""
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-    from ginko_bag.schemas import message_definition
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    store.register(get_types_from_msg(message_definition(CONFIGURATION).text, CONFIGURATION))
-    return store
+    return streams.typestore()
 
 
 @pytest.fixture(scope='session')

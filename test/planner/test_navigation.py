@@ -5,36 +5,12 @@ import math
 
 import pytest
 
-from ginko_learner.box import Box
 from ginko_learner.errors import InvalidParameterError
-from ginko_monitor.monitors import MonitorEvent, SimpleMonitor
 from ginko_planner.errors import InvalidStartError
 from ginko_planner.navigation import (
     AssistanceRequest, NavigationFeedback, NavigationLimits, Navigator, Phase, navigate)
 from ginko_planner.oqb import plan, validate_plan
-
-FAR = Box((8.0, 8.0), (9.5, 9.5))
-HOME = Box((0.5, 0.5), (1.5, 1.5))
-NOMINAL = {'move_right': (1, 0), 'move_left': (-1, 0), 'move_up': (0, 1), 'move_down': (0, -1)}
-
-
-def valid_in_world(world, p, goal: Box) -> bool:
-    """Whether a plan, executed without patches or learning, brings the world into the goal."""
-    index, config = 0, world.config
-    for _ in range(2000):
-        result = SimpleMonitor().check(p, goal, index, config)
-        if result.event is MonitorEvent.GOAL_REACHED:
-            return True
-        if result.event is MonitorEvent.PREMATURE_EXIT:
-            return False
-        if result.event is MonitorEvent.NEXT_REGION:
-            index = result.index
-            continue
-        after = world.step(p.steps[index].action)
-        if after == config:
-            return False
-        config = after
-    return False
+from helpers.planner_world import FAR, HOME, NOMINAL, run_in_world
 
 
 def three_trips(world, learner, seed: int, **options):
@@ -56,7 +32,7 @@ def check_learned_the_way(results, learner, default_world, *, block: bool = Fals
     assert validate_plan(learner.model(), p, (1.0, 1.0), FAR) == []
     assert {'move_up', 'move_right', 'move_down'} <= set(p.actions), p.actions
     if in_world:
-        assert valid_in_world(default_world((1.0, 1.0), block=block), p, FAR)
+        assert run_in_world(default_world((1.0, 1.0), block=block), p, FAR)
 
 
 @pytest.mark.parametrize('seed', [0, 1])

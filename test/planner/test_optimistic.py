@@ -10,18 +10,15 @@ import pytest
 
 from ginko_learner.box import Box
 from ginko_learner.regions import CharacteristicRegion
-from ginko_monitor.monitors import MonitorEvent, SimpleMonitor
 from ginko_planner.errors import NoPlanError
 from ginko_planner.navigation import NavigationLimits, Navigator
 from ginko_planner.oqb import (
     ROBUST_CLEARANCE_STEPS, PlanningModel, backproject_sweep, data_extent, nominal_behaviours,
     optimistic_model, plan, step_length, validate_plan)
+from helpers.planner_world import FAR, HOME, NOMINAL, run_in_world
 
 INF = math.inf
-FAR = Box((8.0, 8.0), (9.5, 9.5))
-HOME = Box((0.5, 0.5), (1.5, 1.5))
 START = (1.0, 1.0)
-NOMINAL = {'move_right': (1, 0), 'move_left': (-1, 0), 'move_up': (0, 1), 'move_down': (0, -1)}
 ROOM = Box((0.25, 0.25), (9.75, 9.75))  # where the robot's centre can be
 
 
@@ -64,25 +61,6 @@ def false_wall_model(world_model) -> dict[str, list[CharacteristicRegion]]:
     return model
 
 
-def valid_in_world(world, p, goal: Box, limit: int = 2000) -> bool:
-    """Whether a plan, executed without patches or learning, brings the world into the goal."""
-    index, config = 0, world.config
-    for _ in range(limit):
-        result = SimpleMonitor().check(p, goal, index, config)
-        if result.event is MonitorEvent.GOAL_REACHED:
-            return True
-        if result.event is MonitorEvent.PREMATURE_EXIT:
-            return False
-        if result.event is MonitorEvent.NEXT_REGION:
-            index = result.index
-            continue
-        after = world.step(p.steps[index].action)
-        if after == config:
-            return False
-        config = after
-    return False
-
-
 # -- the false wall ------------------------------------------------------------------------------
 
 def test_a_wall_learned_under_one_obstacle_blocks_every_plan_on_the_model(world_model):
@@ -102,7 +80,7 @@ def test_the_optimistic_plan_goes_up_through_x_1_and_works_in_the_world(world_mo
     assert first.next_region.lower[1] > 3.975  # past the band, at x = 1
     assert {'move_up', 'move_right', 'move_down'} <= set(p.actions)
     assert validate_plan(optimistic_model(model, NOMINAL, p.margin), p, START, FAR) == []
-    assert valid_in_world(default_world(START), p, FAR)
+    assert run_in_world(default_world(START), p, FAR)
     # the planner node's way: nominal behaviours read off the model itself
     assert nominal_behaviours(model) == NOMINAL
     assert plan(model, START, FAR, optimistic=True).actions == p.actions

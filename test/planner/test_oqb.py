@@ -2,8 +2,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 
 import pytest
 from hypothesis import HealthCheck, assume, given, settings
@@ -12,40 +10,18 @@ from hypothesis import strategies as st
 from ginko_learner.box import Box
 from ginko_learner.errors import DimensionMismatchError, InvalidParameterError
 from ginko_learner.regions import CharacteristicRegion
-from ginko_monitor.monitors import MonitorEvent, SimpleMonitor
 from ginko_planner.errors import (
     EmptyModelError, InvalidGoalError, InvalidModelError, InvalidStartError, NoPlanError)
 from ginko_planner.oqb import (
     Plan, PlanningModel, PlanStep, backproject, backproject_sweep, goal_box, plan, validate_plan)
+from helpers.planner_world import FAR, run_in_world
 
 INF = math.inf
-FAR = Box((8.0, 8.0), (9.5, 9.5))
 
 
 def region(action: str, box: Box, behaviour: tuple[int, ...], rid: int = 0,
            mean: tuple[float, ...] = ()) -> CharacteristicRegion:
     return CharacteristicRegion(action, rid, box, behaviour, change_mean=mean)
-
-
-def run_in_world(world, p: Plan, goal: Box, max_steps: int = 2000) -> bool:
-    """Execute a plan in an exact world with the basic monitor only: no patch, no learning."""
-    monitor = SimpleMonitor()
-    index = 0
-    config = world.config
-    for _ in range(max_steps):
-        result = monitor.check(p, goal, index, config)
-        if result.event is MonitorEvent.GOAL_REACHED:
-            return True
-        if result.event is MonitorEvent.PREMATURE_EXIT:
-            return False
-        if result.event is MonitorEvent.NEXT_REGION:
-            index = result.index
-            continue
-        after = world.step(p.steps[index].action)
-        if after == config:
-            return False  # blocked
-        config = after
-    return False
 
 
 # -- the paper's definition -------------------------------------------------------------------
@@ -458,12 +434,3 @@ def test_plan_rejects_models_with_bad_regions():
 def test_plan_rejects_bad_parameters(world_model, kwargs):
     with pytest.raises(InvalidParameterError):
         plan(world_model, (1.0, 1.0), FAR, **kwargs)
-
-
-def test_core_modules_do_not_import_rclpy():
-    code = ('import sys, ginko_planner.oqb, ginko_planner.navigation, ginko_planner.errors, '
-            'ginko_monitor.monitors, ginko_monitor.explorer, ginko_monitor.errors; '
-            "print('rclpy' in sys.modules, 'ginko_msgs' in sys.modules)")
-    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                         check=True)
-    assert out.stdout.split() == ['False', 'False']

@@ -11,6 +11,8 @@ from pathlib import Path
 import pytest
 
 from ginko_learner.memory import RegionMemory
+from helpers import streams
+from helpers.cli import ginko
 
 PNG = b'\x89PNG\r\n\x1a\n'
 
@@ -35,10 +37,10 @@ def _chunks(path: Path) -> list[tuple[int, int]]:
 # -- relearn ----------------------------------------------------------------------------------
 
 
-def test_relearn_of_a_run_folder_reproduces_the_live_learners_memory(kit, bag_of_recording,
+def test_relearn_of_a_run_folder_reproduces_the_live_learners_memory(bag_of_recording,
                                                                      recording):
     run = bag_of_recording.parent
-    out = kit.ginko('relearn', str(run))
+    out = ginko('relearn', str(run))
     assert out.returncode == 0, out.stderr
     folder = run / 'relearn-incremental-active-conservative'  # default: beside the bag
     assert RegionMemory.load(folder / 'memory.json').to_dict() == recording.memory.to_dict()
@@ -62,11 +64,11 @@ def test_relearn_of_a_run_folder_reproduces_the_live_learners_memory(kit, bag_of
 
 
 def test_relearn_with_another_strategy_writes_beside_the_bag_under_its_name(
-        kit, tmp_path, typestore, recording):
-    bag = kit.write_bag(tmp_path / 'b', typestore, recording.stream)
-    out = kit.ginko('relearn', str(bag), '--repartitioning', 'complete', '--consistency',
-                    'passive', '--passive-interval', '40', '--boundary', 'liberal',
-                    '--no-pictures')
+        tmp_path, typestore, recording):
+    bag = streams.write_bag(tmp_path / 'b', typestore, recording.stream)
+    out = ginko('relearn', str(bag), '--repartitioning', 'complete', '--consistency',
+                'passive', '--passive-interval', '40', '--boundary', 'liberal',
+                '--no-pictures')
     assert out.returncode == 0, out.stderr
     folder = tmp_path / 'relearn-complete-passive-liberal-every40'
     summary = json.loads((folder / 'summary.json').read_text())
@@ -79,51 +81,51 @@ def test_relearn_with_another_strategy_writes_beside_the_bag_under_its_name(
 
 
 def test_relearn_of_the_mcap_file_itself_equals_relearn_of_its_folder(
-        kit, tmp_path, typestore, recording):
-    bag = kit.write_bag(tmp_path / 'b', typestore, recording.stream)
-    out = kit.ginko('relearn', str(bag / 'b_0.mcap'), '--out', str(tmp_path / 'o'),
-                    '--no-pictures')
+        tmp_path, typestore, recording):
+    bag = streams.write_bag(tmp_path / 'b', typestore, recording.stream)
+    out = ginko('relearn', str(bag / 'b_0.mcap'), '--out', str(tmp_path / 'o'),
+                '--no-pictures')
     assert out.returncode == 0, out.stderr
     assert RegionMemory.load(tmp_path / 'o' / 'memory.json').to_dict() == \
         recording.memory.to_dict()
 
 
 def test_relearn_refuses_to_write_through_a_symlink_out_of_its_folder(
-        kit, bag_of_recording, tmp_path):
+        bag_of_recording, tmp_path):
     out_dir = tmp_path / 'out'
     out_dir.mkdir()
     victim = tmp_path / 'victim.txt'
     victim.write_text('keep me')
     (out_dir / 'model.json').symlink_to(victim)
-    out = kit.ginko('relearn', str(bag_of_recording), '--out', str(out_dir), '--no-pictures')
+    out = ginko('relearn', str(bag_of_recording), '--out', str(out_dir), '--no-pictures')
     _one_line_error(out, 'refusing to write', 'outside --out')
     assert victim.read_text() == 'keep me'
     (out_dir / 'model.json').unlink()
     (out_dir / '.summary.json.tmp').symlink_to(victim)  # a planted temporary name
-    assert kit.ginko('relearn', str(bag_of_recording), '--out', str(out_dir),
-                     '--no-pictures').returncode == 0
+    assert ginko('relearn', str(bag_of_recording), '--out', str(out_dir),
+                 '--no-pictures').returncode == 0
     assert victim.read_text() == 'keep me'
     assert sorted(p.name for p in tmp_path.iterdir()) == ['out', 'run', 'victim.txt']
 
 
-def test_relearn_without_recorded_parameters_needs_params(kit, tmp_path, typestore, recording):
+def test_relearn_without_recorded_parameters_needs_params(tmp_path, typestore, recording):
     from ginko_lab.topics import PARAMETERS_TOPIC
 
     stream = [item for item in recording.stream if item[0] != PARAMETERS_TOPIC]
-    bag = kit.write_bag(tmp_path / 'b', typestore, stream)
-    _one_line_error(kit.ginko('relearn', str(bag), '--no-pictures'), '--params')
+    bag = streams.write_bag(tmp_path / 'b', typestore, stream)
+    _one_line_error(ginko('relearn', str(bag), '--no-pictures'), '--params')
     params = tmp_path / 'learner.json'
-    params.write_text(json.dumps(kit.learner_parameters()))
-    out = kit.ginko('relearn', str(bag), '--params', str(params), '--out', str(tmp_path / 'j'),
-                    '--no-pictures')
+    params.write_text(json.dumps(streams.learner_parameters()))
+    out = ginko('relearn', str(bag), '--params', str(params), '--out', str(tmp_path / 'j'),
+                '--no-pictures')
     assert out.returncode == 0, out.stderr
     assert RegionMemory.load(tmp_path / 'j' / 'memory.json').to_dict() == \
         recording.memory.to_dict()
     ros_params = tmp_path / 'params.yaml'  # a ROS params file: the shipped initial model
     ros_params.write_text('ginko_learner:\n  ros__parameters:\n    repartitioning: incremental\n'
                           '    dead_band: 1.0e-06\n')
-    out = kit.ginko('relearn', str(bag), '--params', str(ros_params), '--out',
-                    str(tmp_path / 'y'), '--no-pictures')
+    out = ginko('relearn', str(bag), '--params', str(ros_params), '--out',
+                str(tmp_path / 'y'), '--no-pictures')
     assert out.returncode == 0, out.stderr
     assert json.loads((tmp_path / 'y' / 'summary.json').read_text())[
         'parameters_source'] == 'given'
@@ -132,24 +134,24 @@ def test_relearn_without_recorded_parameters_needs_params(kit, tmp_path, typesto
 
 
 def test_relearn_bad_options_and_params_files_are_one_line_errors(
-        kit, bag_of_recording, tmp_path):
-    _one_line_error(kit.ginko('relearn', str(bag_of_recording), '--passive-interval', '0'),
+        bag_of_recording, tmp_path):
+    _one_line_error(ginko('relearn', str(bag_of_recording), '--passive-interval', '0'),
                     '--passive-interval')
     hostile = tmp_path / 'hostile.yaml'
     hostile.write_text('!!python/object/apply:os.system ["touch pwned"]\n')
-    _one_line_error(kit.ginko('relearn', str(bag_of_recording), '--params', str(hostile)),
+    _one_line_error(ginko('relearn', str(bag_of_recording), '--params', str(hostile)),
                     'neither JSON nor YAML')
-    assert not (kit.REPO / 'pwned').exists()
-    _one_line_error(kit.ginko('relearn', str(bag_of_recording), '--params',
-                              str(tmp_path / 'nope.json')), 'no such file')
+    assert not (streams.REPO / 'pwned').exists()
+    _one_line_error(ginko('relearn', str(bag_of_recording), '--params',
+                          str(tmp_path / 'nope.json')), 'no such file')
 
 
 # -- bad bags ---------------------------------------------------------------------------------
 
 
 @pytest.fixture
-def bad_bags(tmp_path: Path, kit, typestore, recording) -> dict[str, Path]:
-    good = kit.write_bag(tmp_path / 'good', typestore, recording.stream, chunk_size=32 * 1024)
+def bad_bags(tmp_path: Path, typestore, recording) -> dict[str, Path]:
+    good = streams.write_bag(tmp_path / 'good', typestore, recording.stream, chunk_size=32 * 1024)
     empty = tmp_path / 'empty'
     empty.mkdir()
     (empty / 'empty_0.mcap').write_bytes(b'')
@@ -169,23 +171,23 @@ def bad_bags(tmp_path: Path, kit, typestore, recording) -> dict[str, Path]:
     ('not mcap', 'not an MCAP file'), ('truncated', '--salvage'),
     ('empty folder', 'no .mcap file')])
 @pytest.mark.parametrize('command', ['relearn', 'bag info', 'replay'])
-def test_every_bad_bag_is_a_one_line_error_with_exit_code_2(kit, bad_bags, case, needle,
+def test_every_bad_bag_is_a_one_line_error_with_exit_code_2(bad_bags, case, needle,
                                                             command):
     if case == 'empty folder':
         bad_bags[case].mkdir()
     if command == 'bag info' and case == 'truncated':
         needle = 'repair'
-    out = kit.ginko(*command.split(), str(bad_bags[case]))
+    out = ginko(*command.split(), str(bad_bags[case]))
     _one_line_error(out, needle)
 
 
-def test_salvage_relearns_the_complete_chunks_of_a_truncated_bag(kit, bad_bags, typestore):
+def test_salvage_relearns_the_complete_chunks_of_a_truncated_bag(bad_bags, typestore):
     from ginko_bag.reader import BagReader
     from ginko_lab.relearn import relearn_from_messages
 
     cut = bad_bags['truncated']
-    out = kit.ginko('relearn', str(cut), '--salvage', '--out', str(cut.parent / 's'),
-                    '--no-pictures')
+    out = ginko('relearn', str(cut), '--salvage', '--out', str(cut.parent / 's'),
+                '--no-pictures')
     assert out.returncode == 0, out.stderr
     readable = list(BagReader(cut, salvage=True).messages())
     expected = relearn_from_messages(readable)
@@ -200,7 +202,7 @@ def test_salvage_relearns_the_complete_chunks_of_a_truncated_bag(kit, bad_bags, 
 # -- the bulk reader ----------------------------------------------------------------------------
 
 
-def test_bulk_column_read_gives_exactly_the_messages_of_the_bag_reader(kit, bag_of_recording):
+def test_bulk_column_read_gives_exactly_the_messages_of_the_bag_reader(bag_of_recording):
     """The bulk read_columns against BagReader.messages: bytes, times and order."""
     code = """
 import sys
@@ -227,7 +229,7 @@ assert [t for _, t in merged] == [m.topic for m in every]
 print('ok')
 """
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(
-        [str(kit.REPO / 'scripts'), os.environ.get('PYTHONPATH', '')]))
+        [str(streams.REPO / 'scripts'), os.environ.get('PYTHONPATH', '')]))
     out = subprocess.run([sys.executable, '-c', code, str(bag_of_recording)], env=env,
                          capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == 'ok', out.stderr
@@ -236,9 +238,9 @@ print('ok')
 # -- bag info and repair -------------------------------------------------------------------------
 
 
-def test_bag_info_prints_what_ros2_bag_info_prints(kit, bag_of_recording):
+def test_bag_info_prints_what_ros2_bag_info_prints(bag_of_recording):
     for path in (bag_of_recording, bag_of_recording.parent):  # the bag, or its run folder
-        out = kit.ginko('bag', 'info', str(path))
+        out = ginko('bag', 'info', str(path))
         assert out.returncode == 0, out.stderr
         lines = out.stdout.split('\n')
         assert lines[0] == '' and lines[1] == 'Files:             bag_0.mcap'
@@ -248,24 +250,24 @@ def test_bag_info_prints_what_ros2_bag_info_prints(kit, bag_of_recording):
         assert any(line.startswith('Messages:          ') for line in lines)
 
 
-def test_bag_repair_says_how_many_messages_it_saved_and_the_result_relearns(kit, bad_bags):
+def test_bag_repair_says_how_many_messages_it_saved_and_the_result_relearns(bad_bags):
     from ginko_bag.reader import BagReader
 
     cut = bad_bags['truncated']
     readable = sum(1 for _ in BagReader(cut, salvage=True).messages())
     copy = cut.parent / 'copy'
     shutil.copytree(cut, copy)
-    out = kit.ginko('bag', 'repair', str(copy), '--out', str(cut.parent / 'mended'))
+    out = ginko('bag', 'repair', str(copy), '--out', str(cut.parent / 'mended'))
     assert out.returncode == 0, out.stderr
     assert f'saved {readable} messages' in out.stdout
     assert (copy / 'cut_0.mcap').read_bytes() == (cut / 'cut_0.mcap').read_bytes()  # untouched
     assert (cut.parent / 'mended' / 'metadata.yaml').is_file()
-    out = kit.ginko('bag', 'repair', str(copy))  # in place
+    out = ginko('bag', 'repair', str(copy))  # in place
     assert out.returncode == 0 and f'saved {readable} messages' in out.stdout, out.stderr
-    assert kit.ginko('bag', 'info', str(copy)).returncode == 0
-    out = kit.ginko('relearn', str(copy), '--out', str(cut.parent / 'r'), '--no-pictures')
+    assert ginko('bag', 'info', str(copy)).returncode == 0
+    out = ginko('relearn', str(copy), '--out', str(cut.parent / 'r'), '--no-pictures')
     assert out.returncode == 0, out.stderr
-    _one_line_error(kit.ginko('bag', 'repair', str(cut.parent / 'nothing')), 'does not exist')
-    _one_line_error(kit.ginko('bag', 'repair', str(bad_bags['not mcap'])), 'not an MCAP')
-    _one_line_error(kit.ginko('bag', 'repair', str(copy), '--out', str(cut.parent / 'mended')),
+    _one_line_error(ginko('bag', 'repair', str(cut.parent / 'nothing')), 'does not exist')
+    _one_line_error(ginko('bag', 'repair', str(bad_bags['not mcap'])), 'not an MCAP')
+    _one_line_error(ginko('bag', 'repair', str(copy), '--out', str(cut.parent / 'mended')),
                     'not an empty folder')

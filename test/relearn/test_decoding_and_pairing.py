@@ -15,6 +15,7 @@ from ginko_ros.cdr import CdrError, decode_configuration
 from ginko_ros.cdr import decode_executed as decode_executed_action
 from ginko_ros.cdr import decode_learner_status, decode_string
 from ginko_ros.layouts import LAYOUTS, raw_layout_matches, schema_fields
+from helpers import streams
 
 CONFIGURATION = 'ginko_msgs/msg/Configuration'
 EXECUTED_ACTION = 'ginko_msgs/msg/ExecutedAction'
@@ -214,11 +215,11 @@ def test_vectorised_pairing_equals_the_experience_builder_or_declines(seed, wind
         assert fast is None
 
 
-def test_a_full_builder_window_is_reproduced_through_the_builder(kit):
+def test_a_full_builder_window_is_reproduced_through_the_builder():
     """Thousands of one-step episodes leave stale configurations: the window overflows."""
-    events = kit.wander_events(1500, 9, reset_every=1)
+    events = streams.wander_events(1500, 9, reset_every=1)
     for window in (16, 4096):
-        recording = kit.record(events, window=window)
+        recording = streams.record(events, window=window)
         result = relearn_from_messages(recording.stream, window=window)
         assert result.memory.to_dict() == recording.memory.to_dict()
         assert (result.dropped > 0) == (window == 16)
@@ -244,12 +245,12 @@ def _formed_by_the_builder(messages, names):
 
 @pytest.mark.parametrize('names', [None, ('x', 'y'), ('x', 'z')])
 @pytest.mark.parametrize('duplicated', [False, True])
-def test_experiences_formed_after_each_message_are_the_builders(typestore, recording, kit,
+def test_experiences_formed_after_each_message_are_the_builders(typestore, recording,
                                                                  names, duplicated):
     """The count replay paces by comes from the one bag-to-experience path."""
     from ginko_bag.reader import BagMessage
 
-    stream = kit.raw_stream(typestore, recording.stream)
+    stream = streams.raw_stream(typestore, recording.stream)
     if duplicated:  # a restarted simulator counts from 0 again: the builder itself pairs
         stream = stream + stream[:len(stream) // 3]
     messages = [BagMessage(t, '', d, lt, lt, 0) for t, d, lt in stream]

@@ -20,6 +20,7 @@ from ginko_learner.experience import Experience
 from ginko_learner.journal import read_journal
 from ginko_learner.memory import RegionMemory
 from ginko_learner.replay import memory_from_parameters, replay_journal
+from helpers.cli import ginko
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 STEPS = 1500
@@ -87,7 +88,7 @@ def _recorded_parameters(bag: Path) -> dict:
 
 
 def test_a_recorded_run_relearns_offline_exactly_and_replays_onto_a_fresh_learner(
-        kit, ginko_up, ros_domain, ros_env):
+        ginko_up, ros_domain, ros_env):
     from ginko_commander import GinkoCommander
 
     up = ginko_up(name='run')
@@ -100,7 +101,7 @@ def test_a_recorded_run_relearns_offline_exactly_and_replays_onto_a_fresh_learne
     assert (run / 'bag' / 'metadata.yaml').is_file()
 
     # Offline: the learner's own memory, from the bag alone.
-    out = kit.ginko('relearn', str(run))
+    out = ginko('relearn', str(run))
     assert out.returncode == 0, out.stderr
     folder = run / 'relearn-incremental-active-conservative'
     relearned = RegionMemory.load(folder / 'memory.json')
@@ -126,7 +127,7 @@ def test_a_recorded_run_relearns_offline_exactly_and_replays_onto_a_fresh_learne
     recorded = _journal_experiences(run)
     for name, pace in (('fast', ['--fast']), ('paced', ['--rate', '3'])):
         fresh = ginko_up(name=f'replay-{name}')
-        done = kit.ginko('replay', str(run), '--domain', str(ros_domain), *pace, env=ros_env)
+        done = ginko('replay', str(run), '--domain', str(ros_domain), *pace, env=ros_env)
         assert done.returncode == 0, done.stdout + done.stderr
         assert f'acknowledged {STEPS} of the {STEPS} experiences' in done.stdout, done.stdout
         with GinkoCommander(domain_id=ros_domain) as commander:

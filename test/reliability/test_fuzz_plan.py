@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from helpers import processes
+
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 CLIENT = Path(__file__).with_name('fuzz_client.py')
 REQUESTS = 10_000
@@ -22,9 +24,9 @@ MAX_GROWTH_KIB = 30 * 1024
 GOALS = 32
 
 
-def test_fuzzed_plan_requests_are_all_answered_and_the_planner_survives(ginko_up, ros_env, kit):
+def test_fuzzed_plan_requests_are_all_answered_and_the_planner_survives(ginko_up, ros_env):
     up = ginko_up('--no-record')
-    pid = kit.node_pid(up, 'ginko_planner')
+    pid = processes.node_pid(up, 'ginko_planner')
     started = time.monotonic()
     client = subprocess.Popen(
         [sys.executable, str(CLIENT), str(up.domain), '--requests', str(REQUESTS),
@@ -35,7 +37,7 @@ def test_fuzzed_plan_requests_are_all_answered_and_the_planner_survives(ginko_up
         warmup = json.loads(client.stdout.readline() or '{}')
         assert warmup.get('event') == 'warmup', (warmup, client.stderr.read()[-3000:])
         assert warmup['answered'] == WARMUP and warmup['lost'] == 0, warmup
-        rss_warm = kit.rss_kib(pid)
+        rss_warm = processes.rss_kib(pid)
         client.stdin.write('go\n')
         client.stdin.flush()
         stdout, stderr = client.communicate(timeout=300)
@@ -46,7 +48,7 @@ def test_fuzzed_plan_requests_are_all_answered_and_the_planner_survives(ginko_up
     seconds = time.monotonic() - started
     assert client.returncode == 0, stderr[-3000:]
     done = json.loads(stdout.strip().splitlines()[-1])
-    rss_end = kit.rss_kib(pid)
+    rss_end = processes.rss_kib(pid)
     report = {k: done[k] for k in ('sent', 'answered', 'lost', 'wrong', 'seconds', 'rate',
                                    'latency_median', 'latency_max')}
     print(f'fuzz: {report}; planner RSS {rss_warm} KiB after warm-up, {rss_end} KiB at the '
@@ -63,4 +65,4 @@ def test_fuzzed_plan_requests_are_all_answered_and_the_planner_survives(ginko_up
     assert sum(n for k, n in kinds.items() if k.startswith('bad/')) > REQUESTS // 2, kinds
 
     assert rss_end - rss_warm < MAX_GROWTH_KIB, (rss_warm, rss_end)
-    kit.planner_survived(up, pid)
+    processes.planner_survived(up, pid)

@@ -20,8 +20,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from helpers import processes, streams
+from helpers.cli import ginko
+
 REPO = Path(__file__).resolve().parents[2]
-GINKO = REPO / 'scripts' / 'ginko'
 INITIAL_MODEL = REPO / 'ginko_learner' / 'config' / 'initial_model.yaml'
 TAGS = {
     'apply_os_system': '!!python/object/apply:os.system ["touch {s}"]',
@@ -49,14 +51,6 @@ def tag(name: str, sentinel: Path) -> str:
 def one_line(message: str) -> str:
     assert message and '\n' not in message.strip(), message
     return message
-
-
-def ginko(*args: str, cwd: Path | None = None, env: dict | None = None,
-          timeout: float = 300.0) -> subprocess.CompletedProcess:
-    env = dict(os.environ if env is None else env)
-    env.setdefault('MPLBACKEND', 'Agg')
-    return subprocess.run([str(GINKO), *args], capture_output=True, text=True,
-                          timeout=timeout, cwd=cwd or REPO, env=env)
 
 
 def one_line_error(out: subprocess.CompletedProcess, command: str, *needles: str) -> str:
@@ -207,7 +201,7 @@ def test_sim_node_refuses_a_world_with_python_tags(tmp_path, sentinel, ros_env, 
 
 @pytest.mark.ros
 def test_up_refuses_a_world_with_python_tags_and_stops_every_node(tmp_path, sentinel, ros_env,
-                                                                 ros_domain, kit):
+                                                                 ros_domain):
     world = tmp_path / 'world.yaml'
     world.write_text(_world_texts(tag('apply_os_system', sentinel))['value'])
     out = ginko('up', '--world', str(world), '--out', str(tmp_path / 'run'), '--domain',
@@ -218,7 +212,7 @@ def test_up_refuses_a_world_with_python_tags_and_stops_every_node(tmp_path, sent
     assert 'not valid YAML' in out.stdout + out.stderr
     session = json.loads((tmp_path / 'run' / 'session.json').read_text())
     for name, node in session['nodes'].items():
-        assert not kit.alive(node['pid']), f'{name} (pid {node["pid"]}) still runs'
+        assert not processes.alive(node['pid']), f'{name} (pid {node["pid"]}) still runs'
 
 
 # -- the learner's journal ----------------------------------------------------------------------
@@ -411,14 +405,14 @@ def test_region_memory_files_with_pickles_or_odd_content_are_refused(tmp_path, s
 
 def _bag(bag_kit, folder: Path, parameters: dict | None = None) -> Path:
     """A run folder <folder>/bag of the small recording, its learner parameters replaced."""
-    kit = bag_kit.relearn
     stream = list(bag_kit.recording.stream)
     if parameters is not None:
         first = stream[0]
-        assert first[0] == kit.PARAMETERS_TOPIC
-        stream = [(kit.PARAMETERS_TOPIC, kit.String(json.dumps(parameters)), first[2])] + [
-            s for s in stream[1:] if s[0] != kit.PARAMETERS_TOPIC]
-    return kit.write_bag(folder / 'bag', bag_kit.store, stream, world=True)
+        assert first[0] == streams.PARAMETERS_TOPIC
+        recorded = streams.String(json.dumps(parameters))
+        stream = [(streams.PARAMETERS_TOPIC, recorded, first[2])] + [
+            s for s in stream[1:] if s[0] != streams.PARAMETERS_TOPIC]
+    return streams.write_bag(folder / 'bag', bag_kit.store, stream, world=True)
 
 
 def test_relearn_refuses_a_params_file_with_python_tags(tmp_path, sentinel, bag_kit):
@@ -433,8 +427,7 @@ def test_relearn_refuses_a_params_file_with_python_tags(tmp_path, sentinel, bag_
 
 def test_relearn_refuses_bags_whose_recorded_parameters_are_hostile(tmp_path, sentinel,
                                                                     bag_kit):
-    kit = bag_kit.relearn
-    good = kit.learner_parameters()
+    good = streams.learner_parameters()
     initial_yaml = tmp_path / 'initial.yaml'
     initial_yaml.write_text(f'sensors: {tag("apply_os_system", sentinel)}\n')
     escape = copy.deepcopy(good['initial_model'])

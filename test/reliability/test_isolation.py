@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from helpers import processes
+
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 PROBE = Path(__file__).with_name('isolation_probe.py')
 GRAPH_NODES = ('ginko_sim', 'ginko_learner', 'ginko_planner', 'ginko_monitor')
@@ -20,7 +22,7 @@ def _names(nodes: list[str]) -> list[str]:
 
 
 def test_two_graphs_on_two_domains_are_isolated(ginko_up_on, ros_domain, more_domains,
-                                                 ros_env, kit):
+                                                 ros_env):
     a_domain, b_domain = ros_domain, more_domains()
     assert a_domain != b_domain
     # A: started from a shell without ROS_AUTOMATIC_DISCOVERY_RANGE and with ROS_DOMAIN_ID
@@ -38,11 +40,11 @@ def test_two_graphs_on_two_domains_are_isolated(ginko_up_on, ros_domain, more_do
         session = up.session()
         assert session['domain'] == domain and session['localhost_only'] is True, session
         for name, node in session['nodes'].items():
-            environ = kit.environ_of(node['pid'])
+            environ = processes.environ_of(node['pid'])
             assert environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE') == 'LOCALHOST', (name, domain)
             assert environ.get('ROS_DOMAIN_ID') == str(domain), (name, domain, environ.get(
                 'ROS_DOMAIN_ID'))
-    assert 'ROS_AUTOMATIC_DISCOVERY_RANGE' not in kit.environ_of(a.proc.pid)  # up's own
+    assert 'ROS_AUTOMATIC_DISCOVERY_RANGE' not in processes.environ_of(a.proc.pid)  # up's own
 
     out = subprocess.run([sys.executable, str(PROBE), str(a_domain), str(b_domain),
                           '--settle', '5', '--steps', str(STEPS)],

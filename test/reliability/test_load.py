@@ -17,15 +17,17 @@ from pathlib import Path
 
 import pytest
 
+from helpers import processes
+
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 CLIENT = Path(__file__).with_name('load_client.py')
 CLIENTS = 50
 REQUESTS = 40
 
 
-def test_fifty_concurrent_clients_are_all_answered(ginko_up, ros_env, kit):
+def test_fifty_concurrent_clients_are_all_answered(ginko_up, ros_env):
     up = ginko_up('--no-record')
-    pid = kit.node_pid(up, 'ginko_planner')
+    pid = processes.node_pid(up, 'ginko_planner')
     started = time.monotonic()
     out = subprocess.run(
         [sys.executable, str(CLIENT), str(up.domain), '--clients', str(CLIENTS),
@@ -46,4 +48,4 @@ def test_fifty_concurrent_clients_are_all_answered(ginko_up, ros_env, kit):
     for i, client in result['per_client'].items():
         assert client['success'] == REQUESTS, (i, client)
 
-    kit.planner_survived(up, pid)
+    processes.planner_survived(up, pid)

@@ -2,15 +2,13 @@
 from __future__ import annotations
 
 import json
-import os
 import subprocess
-import sys
 from pathlib import Path
 from typing import Callable
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+from helpers import cli
 
 
 @pytest.fixture
@@ -24,17 +22,10 @@ def make_run(tmp_path: Path) -> Callable[..., Path]:
     return make
 
 
-def _ginko(*args: str, timeout: float = 900.0) -> subprocess.CompletedProcess:
-    env = dict(os.environ)
-    env.setdefault('MPLBACKEND', 'Agg')
-    return subprocess.run([sys.executable, str(REPO / 'scripts' / 'ginko'), *args], env=env,
-                          capture_output=True, text=True, timeout=timeout)
-
-
 @pytest.fixture
-def ginko() -> Callable[..., subprocess.CompletedProcess]:
-    """Run ``scripts/ginko ARGS`` in this environment, output captured."""
-    return _ginko
+def ginko() -> Callable[..., subprocess.CompletedProcess[str]]:
+    """Run ``scripts/ginko ARGS`` in this environment, output captured (helpers.cli.ginko)."""
+    return cli.ginko
 
 
 def read_json(path: Path) -> dict:

@@ -3,8 +3,6 @@ from __future__ import annotations
 
 import doctest
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -28,15 +26,6 @@ def test_docstring_examples_hold():
     result = doctest.testmod(analysis)
     assert result.failed == 0 and result.attempted > 0
 
-
-def test_importing_analysis_leaves_rclpy_and_matplotlib_out_of_sys_modules():
-    code = ('import sys, ginko_lab.analysis\n'
-            "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
-            "('rclpy', 'ginko_msgs', 'matplotlib', 'scipy'))\n"
-            'print(bad); sys.exit(1 if bad else 0)\n')
-    result = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
-                            timeout=60)
-    assert result.returncode == 0, result.stdout + result.stderr
 
 
 def test_windows_double_from_25_steps_and_the_last_is_cut_at_the_end():

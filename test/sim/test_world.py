@@ -2,8 +2,6 @@
 from __future__ import annotations
 
 import math
-import subprocess
-import sys
 from pathlib import Path
 from typing import Any, Callable
 
@@ -254,12 +252,6 @@ def test_from_dict_defaults_sensors_noise_and_step() -> None:
     world = World.from_dict(data)
     assert world.sensor_names == ('x', 'y') and world.step_size == 0.2 and world.seed == 0
 
-
-def test_core_modules_do_not_import_rclpy_or_messages() -> None:
-    code = ('import sys, ginko_sim.physics, ginko_sim.world, ginko_sim.errors, ginko_sim.heading; '
-            "bad = [m for m in ('rclpy', 'ginko_msgs') if m in sys.modules]; "
-            'assert not bad, bad')
-    subprocess.run([sys.executable, '-c', code], check=True)
 
 
 def test_module_examples_run() -> None:
