@@ -10,7 +10,7 @@ from typing import Iterable
 # The peer: a bare rclpy std_srvs/Trigger server with a spin_once loop. argv[1]: the service
 # name; argv[2] (optional): 'single' (default) or 'multi' (planner_node's executor,
 # MultiThreadedExecutor(num_threads=4), to tell the executor's share of the overhead).
-BARE_SERVER = r'''
+BARE_SERVER = r"""
 import sys
 import rclpy
 from rclpy.executors import (ExternalShutdownException, MultiThreadedExecutor,
@@ -37,7 +37,7 @@ except (KeyboardInterrupt, ExternalShutdownException):
     pass
 finally:
     rclpy.try_shutdown()
-'''
+"""
 
 
 class BenchError(Exception):

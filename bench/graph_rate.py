@@ -23,7 +23,8 @@ subscribe at both ends, as the graph's pair moves raw CDR, each unplaced and pla
 rounds and every figure is the median over the rounds. Followed ping-pongs are shown beside
 but never taken as the limit (they carry the graph's extra readers).
 
-Run: scripts/ginko env-wrapped python, e.g. `eval "$(scripts/ginko env)"; python bench/graph_rate.py`
+Run: scripts/ginko env-wrapped python, e.g.
+`eval "$(scripts/ginko env)"; python bench/graph_rate.py`
 Last line: one JSON object with graph_steps_per_s, inproc_steps_per_s, pingpong_steps_per_s,
 pingpong_raw_steps_per_s, pingpong_single_steps_per_s, pingpong_followed_steps_per_s,
 ratio_to_limit (graph over the unplaced message ping-pong, the earlier figure),
@@ -47,7 +48,7 @@ from pathlib import Path
 os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
 HERE = Path(__file__).resolve().parent
 
-PINGPONG = r'''
+PINGPONG = r"""
 import sys, time, rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -118,7 +119,7 @@ else:
         while got[0] != i:
             executor.spin_once(timeout_sec=1.0)
     print(steps / (time.perf_counter() - t), flush=True)
-'''
+"""
 
 
 def _on(cpus):

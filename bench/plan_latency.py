@@ -57,7 +57,7 @@ PROG = 'plan_latency'
 
 
 
-PROFILED_PLANNER = r'''
+PROFILED_PLANNER = r"""
 import cProfile, sys
 from ginko_planner import planner_node
 profile = cProfile.Profile()
@@ -74,7 +74,7 @@ try:
 finally:
     profile.dump_stats(sys.argv[1])
 sys.exit(code)
-'''
+"""
 
 
 class Processes:

@@ -34,7 +34,7 @@ import sys
 import time
 from typing import Any, Sequence
 
-PONG_CODE = r'''
+PONG_CODE = r"""
 import rclpy
 from ginko_msgs.msg import ActionCommand, Configuration
 from ginko_msgs.srv import ExecuteAction, GetWorld, Reset
@@ -82,9 +82,9 @@ except Exception:
     pass
 finally:
     rclpy.try_shutdown()
-'''
+"""
 
-NODE_PROFILE_CODE = r'''
+NODE_PROFILE_CODE = r"""
 import cProfile, sys
 from ginko_sim import sim_node
 profile = cProfile.Profile()
@@ -95,7 +95,7 @@ finally:
     profile.disable()
     profile.dump_stats(sys.argv[1])
 sys.exit(code)
-'''
+"""
 
 
 def _parse_args(argv: Sequence[str] | None) -> argparse.Namespace:

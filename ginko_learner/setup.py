@@ -1,4 +1,5 @@
-"""Induction component of GINKO: qualitative behaviours, PLS induction and the region memory of characteristic regions."""
+"""Induction component of GINKO: qualitative behaviours, PLS induction and the region memory of
+characteristic regions."""
 import os
 import sys
 
@@ -56,7 +57,8 @@ setup(
     zip_safe=False,
     maintainer='GINKO developers',
     maintainer_email='ginko@example.com',
-    description='Induction component of GINKO: qualitative behaviours, PLS induction and the region memory of characteristic regions.',
+    description='Induction component of GINKO: qualitative behaviours, PLS induction and the '
+                'region memory of characteristic regions.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -1,4 +1,5 @@
-"""Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server of GINKO."""
+"""Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server
+of GINKO."""
 import os
 import sys
 
@@ -40,7 +41,8 @@ setup(
     name=package_name,
     version='0.1.0',
     packages=find_packages(exclude=['test']),
-    ext_modules=[Extension('ginko_planner._oqb_native', [os.path.join(HERE, 'src', 'oqb_native.c')],
+    ext_modules=[Extension('ginko_planner._oqb_native',
+                           [os.path.join(HERE, 'src', 'oqb_native.c')],
                            extra_compile_args=['-O3'] if sys.platform != 'win32' else [])],
     cmdclass={'build_ext': OptionalBuildExt},
     data_files=[
@@ -51,7 +53,8 @@ setup(
     zip_safe=False,
     maintainer='GINKO developers',
     maintainer_email='ginko@example.com',
-    description='Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server of GINKO.',
+    description='Orthogonal-Qualitative Backprojection (OQB) planner, plan service and '
+                'navigation action server of GINKO.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [

@@ -41,6 +41,7 @@ from __future__ import annotations
 
 import atexit
 import collections
+import functools
 import json
 import math
 import signal
@@ -145,7 +146,6 @@ class AdapterNode(Node):
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, True)])
         for action in robot.actions:
             check_limits(robot, action)
-        self._clock = self.get_clock()
         self._readings = Readings(robot, time.monotonic())
         self._step = 0
         self._episode = self._first_episode
@@ -169,7 +169,7 @@ class AdapterNode(Node):
         self._messages = {a.name: conversions.action_command(a) for a in robot.actions}
         for topic, type_name in robot.topics:
             self.create_subscription(message_class(type_name), topic,
-                                     lambda msg, topic=topic: self._on_sensor(topic, msg),
+                                     functools.partial(self._on_sensor, topic),
                                      qos_profile_sensor_data)
         self._config_pub = self.create_publisher(Configuration, CONFIGURATION_TOPIC, qos.STREAM)
         self._executed_pub = self.create_publisher(ExecutedAction, EXECUTED_ACTION_TOPIC,
@@ -370,6 +370,7 @@ class AdapterNode(Node):
         self._carry_on(wall)
 
     def _carry_on(self, wall: float) -> None:
+        assert self._current is not None  # an action runs
         command, run, start = self._current
         now = self._now()
         if run.phase == 'command':
@@ -397,6 +398,7 @@ class AdapterNode(Node):
 
     def _publish_command(self, action_name: str, now: int) -> None:
         action = self.robot.action(action_name)
+        assert action is not None  # checked when the command came in
         publisher, _ = self._commands[action.topic]
         publisher.publish(conversions.stamped(self._messages[action_name], now))
 
@@ -422,7 +424,7 @@ class AdapterNode(Node):
         if self._closed:
             return
         stamp = self._now() if now is None else now
-        for topic, (publisher, type_name) in self._commands.items():
+        for publisher, type_name in self._commands.values():
             publisher.publish(conversions.stamped(conversions.zero_command(type_name), stamp))
 
     def close(self, wait: float = 1.0) -> None:

@@ -27,12 +27,15 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, Optional, Sequence, Union
+from typing import Any, Callable, Mapping, Optional, Sequence, Union
 
 import yaml
 
 from ginko_adapter.errors import FieldPathError, RobotFileError
 from ginko_adapter.fields import REDUCTIONS, Segment, check_reduction, message_class, parse_path
+
+#: Makes the error for a key path and what is wrong with its value (``load_robot``'s).
+Fail = Callable[[str, str], RobotFileError]
 
 COMMAND_TYPES = ('geometry_msgs/msg/Twist', 'geometry_msgs/msg/TwistStamped')
 DEFAULT_RATE = 20.0
@@ -195,7 +198,7 @@ class _StrictLoader(yaml.SafeLoader):
     """yaml.safe_load that refuses a mapping key given twice (safe_load keeps the last)."""
 
 
-def _mapping(loader: _StrictLoader, node: yaml.MappingNode) -> dict:
+def _mapping(loader: _StrictLoader, node: yaml.MappingNode) -> dict[Any, Any]:
     seen = set()
     for key_node, _ in node.value:
         key = loader.construct_object(key_node, deep=True)
@@ -272,7 +275,7 @@ def _show(value: Any) -> str:
     return text if len(text) <= 80 else text[:77] + '...'
 
 
-def _unknown(data: Mapping, keys: Sequence[str], path: str, fail) -> None:
+def _unknown(data: Mapping[str, Any], keys: Sequence[str], path: str, fail: Fail) -> None:
     for key in data:
         if key not in keys:
             where = f'{path}.{key}' if path else str(key)
@@ -280,14 +283,14 @@ def _unknown(data: Mapping, keys: Sequence[str], path: str, fail) -> None:
                               f'{", ".join(keys)}')
 
 
-def _name(value: Any, path: str, fail) -> str:
+def _name(value: Any, path: str, fail: Fail) -> str:
     if not isinstance(value, str) or not _NAME.match(value):
         raise fail(path, f'expected a name of letters, digits and underscores; got '
                          f'{_show(value)}')
     return value
 
 
-def _number(value: Any, path: str, fail, *, low: float, high: float,
+def _number(value: Any, path: str, fail: Fail, *, low: float, high: float,
             open_low: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise fail(path, f'expected a number; got {_show(value)}')
@@ -301,14 +304,14 @@ def _number(value: Any, path: str, fail, *, low: float, high: float,
     return v
 
 
-def _topic(value: Any, path: str, fail) -> str:
+def _topic(value: Any, path: str, fail: Fail) -> str:
     if not isinstance(value, str) or not _TOPIC.match(value):
         raise fail(path, f'expected a ROS topic name such as /odom or cmd_vel; got '
                          f'{_show(value)}')
     return value
 
 
-def _message_type(value: Any, path: str, fail) -> str:
+def _message_type(value: Any, path: str, fail: Fail) -> str:
     try:
         message_class(value)
     except FieldPathError as err:
@@ -316,7 +319,7 @@ def _message_type(value: Any, path: str, fail) -> str:
     return value
 
 
-def _sensors(value: Any, fail) -> tuple[SensorSpec, ...]:
+def _sensors(value: Any, fail: Fail) -> tuple[SensorSpec, ...]:
     if not isinstance(value, list) or not value:
         raise fail('sensors', f'expected a non-empty list of sensors; got {_show(value)}')
     sensors = []
@@ -357,7 +360,7 @@ def _sensors(value: Any, fail) -> tuple[SensorSpec, ...]:
     return tuple(sensors)
 
 
-def _index(value: Any, path: str, fail) -> tuple[int, int]:
+def _index(value: Any, path: str, fail: Fail) -> tuple[int, int]:
     if (not isinstance(value, list) or len(value) != 2
             or any(isinstance(v, bool) or not isinstance(v, int) for v in value)
             or not 0 <= value[0] < value[1]):
@@ -366,7 +369,7 @@ def _index(value: Any, path: str, fail) -> tuple[int, int]:
     return (value[0], value[1])
 
 
-def _vector(value: Any, path: str, fail) -> tuple[float, float, float]:
+def _vector(value: Any, path: str, fail: Fail) -> tuple[float, float, float]:
     if (not isinstance(value, list) or len(value) != 3
             or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)
             or not all(math.isfinite(float(v)) for v in value)):
@@ -375,7 +378,7 @@ def _vector(value: Any, path: str, fail) -> tuple[float, float, float]:
 
 
 def _actions(value: Any, names: tuple[str, ...], limits: dict[str, float],
-             fail) -> tuple[ActionSpec, ...]:
+             fail: Fail) -> tuple[ActionSpec, ...]:
     if not isinstance(value, Mapping) or not value:
         raise fail('actions', f'expected a non-empty mapping of action names to commands; got '
                               f'{_show(value)}')
@@ -414,7 +417,7 @@ def _actions(value: Any, names: tuple[str, ...], limits: dict[str, float],
     return tuple(actions)
 
 
-def _behaviour(value: Any, names: tuple[str, ...], path: str, fail) -> tuple[int, ...]:
+def _behaviour(value: Any, names: tuple[str, ...], path: str, fail: Fail) -> tuple[int, ...]:
     if not isinstance(value, Mapping):
         raise fail(path, f'expected a mapping of sensor names to +1, -1 or 0; got '
                          f'{_show(value)}')
@@ -437,7 +440,7 @@ def _bound(value: Any) -> Optional[float]:
     return float(value)
 
 
-def _bounds(value: Any, names: tuple[str, ...], fail) -> tuple[tuple[float, float], ...]:
+def _bounds(value: Any, names: tuple[str, ...], fail: Fail) -> tuple[tuple[float, float], ...]:
     if not isinstance(value, Mapping):
         raise fail('bounds', f'expected a mapping of sensor names to [lower, upper]; got '
                              f'{_show(value)}')
@@ -448,8 +451,9 @@ def _bounds(value: Any, names: tuple[str, ...], fail) -> tuple[tuple[float, floa
             raise fail(path, f'unknown sensor; the sensors are {list(names)} (value '
                              f'{_show(pair)})')
         parsed = [_bound(v) for v in pair] if isinstance(pair, list) and len(pair) == 2 else []
-        if len(parsed) != 2 or None in parsed or not parsed[0] < parsed[1]:
+        lower, upper = parsed if len(parsed) == 2 else (None, None)
+        if lower is None or upper is None or not lower < upper:
             raise fail(path, f'expected [lower, upper], two numbers (or -inf, inf) with lower '
                              f'< upper; got {_show(pair)}')
-        bounds[names.index(sensor)] = (parsed[0], parsed[1])
+        bounds[names.index(sensor)] = (lower, upper)
     return tuple(bounds)

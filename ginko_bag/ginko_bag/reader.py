@@ -16,7 +16,7 @@ import os
 import struct
 from pathlib import Path
 from types import TracebackType
-from typing import IO, TYPE_CHECKING, Any, Iterable, Iterator, NamedTuple
+from typing import IO, TYPE_CHECKING, Any, Generator, Iterable, Iterator, NamedTuple, cast
 
 from mcap.exceptions import EndOfFile, McapError
 from mcap.reader import make_reader
@@ -71,7 +71,8 @@ class _Bounded:
         return data
 
 
-def salvage_records(state: FileState, *, with_chunks: bool = False) -> Iterator[Any]:
+def salvage_records(state: FileState, *,
+                    with_chunks: bool = False) -> Generator[Any, None, None]:
     """Records of the complete prefix of a file, chunks opened and CRC-checked.
 
     Args:
@@ -82,7 +83,8 @@ def salvage_records(state: FileState, *, with_chunks: bool = False) -> Iterator[
     whose CRC does not match or a record that does not parse, after yielding all before it.
     """
     with open(state.path, 'rb') as stream:
-        reader = StreamReader(_Bounded(stream, state.readable_bytes), emit_chunks=True)
+        reader = StreamReader(cast(IO[bytes], _Bounded(stream, state.readable_bytes)),
+                              emit_chunks=True)
         records = reader.records
         while True:
             try:
@@ -423,7 +425,7 @@ def _decompress(compression: str, data: bytes, size: int) -> bytes:
     raise ValueError(f'unsupported chunk compression {compression!r}')
 
 
-def _qos_or_empty(text: str | None) -> tuple:
+def _qos_or_empty(text: str | None) -> tuple[Any, ...]:
     try:
         return parse_qos_profiles(text)
     except BagError:

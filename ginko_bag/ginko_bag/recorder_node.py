@@ -47,6 +47,7 @@ exit 0; SIGKILL leaves every finished chunk on disk for ``repair_bag``.
 """
 from __future__ import annotations
 
+import functools
 import re
 import signal
 import sys
@@ -193,7 +194,8 @@ class RecorderNode(Node):
         try:
             self._exclude = re.compile(pattern) if pattern else None
         except re.error as err:
-            raise RecorderConfigError(f'parameter exclude is not a regular expression: {err}')
+            raise RecorderConfigError(
+                f'parameter exclude is not a regular expression: {err}') from err
         self._include_hidden = bool(self.get_parameter('include_hidden').value)
         namespace = self._namespace = self.get_namespace().rstrip('/')
         self._state_topics = frozenset(
@@ -266,8 +268,8 @@ class RecorderNode(Node):
         topic = _Topic(name, msgtype, qos.durability.name.lower(), qos.reliability.name.lower(),
                        len(publishers), state=name in self._state_topics)
         events = SubscriptionEventCallbacks(
-            message_lost=lambda info, t=topic: self._on_message_lost(t, info),
-            incompatible_qos=lambda info, t=topic: self._on_incompatible_qos(t, info))
+            message_lost=functools.partial(self._on_message_lost, topic),
+            incompatible_qos=functools.partial(self._on_incompatible_qos, topic))
         topic.subscription = self.create_subscription(
             msg_class, name, self._callback(topic), qos, raw=True, event_callbacks=events)
         self._topics[name] = topic

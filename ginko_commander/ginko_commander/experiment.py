@@ -183,8 +183,9 @@ def run_experiment(session: GinkoSession, *, steps: int, seed: int,
     run = GraphRun(domain=session.domain)
     try:
         tell(f'GINKO is up on ROS_DOMAIN_ID={session.domain}')
-        if session.cpus_line():
-            tell('  ' + session.cpus_line())
+        cpus = session.cpus_line()
+        if cpus:
+            tell('  ' + cpus)
         with GinkoCommander(domain_id=session.domain,
                             namespace=session.namespace) as commander:
             if steps:

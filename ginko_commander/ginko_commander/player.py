@@ -139,7 +139,8 @@ class BagPlayer:
                             min(self.wait, 5.0))
         paced = learner and self.status is not None and self._formed is not None
         baseline = self._acked()
-        formed = self._formed(messages, self.sensor_names) if paced else []
+        formed = (self._formed(messages, self.sensor_names)
+                  if paced and self._formed is not None else [])
         published = dict.fromkeys(self.publishers, 0)
         start = time.monotonic()
         t0 = messages[0].log_time

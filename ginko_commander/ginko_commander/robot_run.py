@@ -21,7 +21,10 @@ from __future__ import annotations
 import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Optional
+from typing import TYPE_CHECKING, Optional
+
+if TYPE_CHECKING:  # the adapter's robot file is read by the session, not imported here
+    from ginko_adapter.robot_file import Robot
 
 ROBOT_FILE = 'robot.yaml'
 INITIAL_MODEL_FILE = 'initial_model.yaml'
@@ -39,7 +42,7 @@ class RobotRunError(Exception):
 class RobotRun:
     """What a session on a robot needs: the robot, its files in the run folder, overrides."""
 
-    robot: object  # ginko_adapter.robot_file.Robot
+    robot: Robot
     source: Path
     robot_file: Path
     initial_model: Path

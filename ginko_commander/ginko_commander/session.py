@@ -382,6 +382,7 @@ class GinkoSession:
     def wait_ready(self, timeout: float) -> float:
         """Block until every service and the navigation action answer; return seconds taken."""
         start = time.monotonic()
+        assert self.domain is not None  # started
         probe = _Probe(self.domain, self.namespace)
         try:
             pending = list(SERVICES) + list(ACTIONS) + ([RECORDER_READY] if self.record else [])
@@ -447,6 +448,7 @@ class GinkoSession:
         """Reset a restarted simulator once it answers: its start configuration went out
         before the learner and the recorder matched it, and without it the first step would
         not be an experience."""
+        assert self.domain is not None  # started
         probe = _Probe(self.domain, self.namespace)
         try:
             deadline = time.monotonic() + timeout
@@ -465,6 +467,7 @@ class GinkoSession:
         for group in (order[:-1], order[-1:]) if self.record else (order, []):
             for node in group:
                 if node.alive():
+                    assert node.process is not None  # alive
                     node.process.send_signal(signal.SIGTERM)
             deadline = time.monotonic() + timeout
             for node in group:

@@ -100,7 +100,7 @@ def plan_cells(ablation: Ablation) -> list[dict]:
     for world in worlds:
         learner_extra = ({'dead_band': ablation.noisy_dead_band}
                          if Path(world).stem == 'noisy' else {})
-        combos = [(s, 'steps') for s in strategies]
+        combos: list[tuple[tuple[str, ...], str]] = [(s, 'steps') for s in strategies]
         if ablation.cost:
             combos.append((tuple(DEFAULT_STRATEGY.split('-')), 'expected_steps'))
         for (boundary, repartitioning, consistency), cost in combos:

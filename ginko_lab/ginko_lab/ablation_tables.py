@@ -158,10 +158,10 @@ def write_tables(results: Sequence[dict], ablation: Ablation) -> list[Path]:
             f'{_cell(r["expected_steps_expected_steps"], None, ".1f")} | '
             f'{_cell(r["nav_success"], None, ".2f")} ({r["tasks_reached"]}/{r["tasks"]}) | '
             f'{_cell(r["nav_steps_taken"], None, ".1f")} |')
-    failed = [r for r in results if not r.get('ok')]
-    if failed:
+    failed_cells = [r for r in results if not r.get('ok')]
+    if failed_cells:
         lines += ['', '## Failed cells', '']
-        lines += [f'- `{r["spec"]["out"]}`: {r.get("error", "unknown")}' for r in failed]
+        lines += [f'- `{r["spec"]["out"]}`: {r.get("error", "unknown")}' for r in failed_cells]
     path = out / 'ablation.md'
     path.write_text('\n'.join(lines) + '\n')
     paths.insert(0, path)

@@ -1,7 +1,10 @@
 """The experiment's acceptance criteria (issue 7), each with its measured value and verdict."""
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from ginko_sim.world import World
 
 __all__ = ['ACCEPT_FALL', 'ACCEPT_NAV', 'ACCEPT_P', 'NOISE_TOLERANCE', 'acceptance']
 
@@ -11,7 +14,7 @@ ACCEPT_NAV = 0.95
 NOISE_TOLERANCE = 0.03  # "within a few points" of the noise floor
 
 
-def acceptance(data: dict, world) -> dict:
+def acceptance(data: dict[str, Any], world: World) -> dict[str, Any]:
     """Issue 7's acceptance criteria, each with its measured value and verdict."""
     fall = data['misclassification_fall']
     first, last = data['misclassification_first_1000'], data['misclassification_last_5000']

@@ -40,7 +40,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Iterable, Optional, Sequence
+from typing import Callable, Iterable, Optional, Sequence
 
 import numpy as np
 
@@ -306,7 +306,7 @@ class DecayFit:
         return self.rate0 * windows.series * np.exp(lw)
 
 
-def _golden(f, lo: float, hi: float, iterations: int = 80) -> float:
+def _golden(f: Callable[[float], float], lo: float, hi: float, iterations: int = 80) -> float:
     """Maximiser of a unimodal f on [lo, hi]."""
     a, b = lo, hi
     c = b - _GOLDEN * (b - a)
@@ -324,7 +324,7 @@ def _golden(f, lo: float, hi: float, iterations: int = 80) -> float:
     return 0.5 * (a + b)
 
 
-def _bisect(f, lo: float, hi: float, iterations: int = 100) -> float:
+def _bisect(f: Callable[[float], float], lo: float, hi: float, iterations: int = 100) -> float:
     """A root of f between lo and hi (f(lo), f(hi) of opposite signs)."""
     flo = f(lo)
     for _ in range(iterations):

@@ -90,7 +90,7 @@ def columns_from_messages(messages: Iterable[Any],
     Items may also be objects with ``topic``, ``data`` and ``log_time`` (ginko_bag's
     ``BagMessage``), which saves building a tuple per message.
     """
-    found: dict[str, tuple[list, list, list]] = {t: ([], [], []) for t in topics}
+    found: dict[str, tuple[list[Any], list[Any], list[Any]]] = {t: ([], [], []) for t in topics}
     iterator = iter(messages)
     first = next(iterator, None)
     if first is None:
@@ -262,7 +262,7 @@ def read_columns(bag: OpenBag, topics: Sequence[str]) -> Optional[dict[str, Topi
     """
     if not bag.complete or len(bag.summaries) != len(bag.files):
         return None
-    found: dict[str, tuple[list, list, list]] = {t: ([], [], []) for t in topics}
+    found: dict[str, tuple[list[Any], list[Any], list[Any]]] = {t: ([], [], []) for t in topics}
     base = 0
     heads = np.arange(1, 31)
     try:
@@ -296,7 +296,7 @@ def read_columns(bag: OpenBag, topics: Sequence[str]) -> Optional[dict[str, Topi
 
 
 def _read_chunk(data: bytes, index: Any, wanted: Sequence[int], channels: Mapping[int, str],
-                found: dict[str, tuple[list, list, list]], counted: dict[int, int],
+                found: dict[str, tuple[list[Any], list[Any], list[Any]]], counted: dict[int, int],
                 heads: np.ndarray, base: int) -> bool:
     """One chunk's messages of the wanted channels into ``found``; False: not readable so."""
     pos = 9 + _CHUNK_FIXED.size

@@ -130,7 +130,7 @@ def _profile(counts: np.ndarray, weights: np.ndarray) -> tuple[float, float]:
     return ll, a
 
 
-def _shape_weights(shape: str, theta: Sequence[float], s: np.ndarray,
+def _shape_weights(shape: str, theta: Sequence[float] | np.ndarray, s: np.ndarray,
                    e: np.ndarray) -> tuple[np.ndarray, dict[str, float]]:
     """Per-window integrals of the shape at unit scale, and its named parameters."""
     if shape == 'constant':
@@ -219,6 +219,7 @@ def fit_shape(windows: WindowCounts, shape: str, *, starts: int = 3,
                 best, best_value = res.x, float(res.fun)
         if best is None:
             raise InvalidDataError(f'the {shape} shape could not be fitted to these counts')
+    assert best is not None  # fitted above, or raised
     weights, params = _shape_weights(shape, best, s, e)
     ll, a = _profile(counts, series * weights)
     fit = _shape_fit(shape, {'a': a, **params}, ll, counts, a * series * weights)

@@ -79,7 +79,7 @@ def _draw_partition(ax, snap: Snapshot, world, sensors: Sequence[str],
     xi, yi = position_axes(world)
     shown = (sensors[xi], sensors[yi])  # more sensors: boxes and behaviours projected on x, y
     room_lo, room_hi = world.room.lower, world.room.upper
-    if snap.known_lower is not None:
+    if snap.known_lower is not None and snap.known_upper is not None:
         k_lo = (snap.known_lower[xi], snap.known_lower[yi])
         k_hi = (snap.known_upper[xi], snap.known_upper[yi])
     else:
@@ -94,11 +94,11 @@ def _draw_partition(ax, snap: Snapshot, world, sensors: Sequence[str],
         label = behaviour_label(_on_plane(region.behaviour, xi, yi), shown)
         colour = _colour(label, extra)
         used[label] = colour
-        ax.add_patch(Rectangle(lo, hi[0] - lo[0], hi[1] - lo[1], fc=colour, alpha=0.28,
+        ax.add_patch(Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], fc=colour, alpha=0.28,
                                ec=colour, lw=1.2, zorder=1))
         if region.marked_incorrect:
-            ax.add_patch(Rectangle(lo, hi[0] - lo[0], hi[1] - lo[1], fill=False, ec='black',
-                                   lw=0.6, ls='--', zorder=1))
+            ax.add_patch(Rectangle((lo[0], lo[1]), hi[0] - lo[0], hi[1] - lo[1], fill=False,
+                                   ec='black', lw=0.6, ls='--', zorder=1))
     # the data points: '+' where the action had its nominal effect, 'o' where it had another
     if len(snap.configs):
         labels = [behaviour_label(_on_plane(b, xi, yi), shown)
@@ -347,7 +347,7 @@ def figure_planning(path: Path, world, initial: Sequence[TaskCheck],
     fig.legend(handles=handles, loc='lower center', ncol=4, frameon=False)
     ax = fig.add_subplot(grid[0, 2])
     names = list(rates)
-    values = [rates[n] if rates[n] is not None else 0.0 for n in names]
+    values = [0.0 if rate is None else rate for rate in (rates[n] for n in names)]
     bars = ax.bar(range(len(names)), [100 * v for v in values],
                   color=['#d62728', '#1f77b4', '#17becf', '#2ca02c'][:len(names)])
     for b, n in zip(bars, names):

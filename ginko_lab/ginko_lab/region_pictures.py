@@ -43,7 +43,8 @@ def world_obstacles(bag: OpenBag, sensors: Sequence[str],
         from rosbags.typesys import Stores, get_types_from_msg, get_typestore
         store = get_typestore(Stores.EMPTY)
         store.register(get_types_from_msg(bag.schemas[msgtype][1], msgtype))
-        markers = store.deserialize_cdr(data, msgtype).markers
+        decoded: Any = store.deserialize_cdr(data, msgtype)
+        markers = decoded.markers
     except Exception as err:  # rosbags' own errors too: then pictures without obstacles
         if notes is not None:
             notes.append(f'world markers not drawn: {type(err).__name__}: {err}')
@@ -75,7 +76,7 @@ def draw_regions(memory: Any, action: str, obstacles: Any) -> bytes:
     palette = _palette(memory)
     fig = Figure(figsize=(6.4, 5.6), dpi=100)
     ax = fig.subplots()
-    seen: dict[tuple, str] = {}
+    seen: dict[tuple[Any, ...], str] = {}
     for r in regions:
         x0, x1 = max(r.box.lower[0], xlo), min(r.box.upper[0], xhi)
         y0, y1 = (max(r.box.lower[1], ylo), min(r.box.upper[1], yhi)) if two else (ylo, yhi)
@@ -117,7 +118,7 @@ def draw_regions(memory: Any, action: str, obstacles: Any) -> bytes:
     return buffer.getvalue()
 
 
-def _palette(memory: Any) -> dict[tuple, Any]:
+def _palette(memory: Any) -> dict[tuple[Any, ...], Any]:
     """One colour per behaviour, the same in every action's picture."""
     from matplotlib import colormaps
 

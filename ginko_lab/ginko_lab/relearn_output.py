@@ -168,7 +168,7 @@ def _bound(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def _box(box: Any) -> dict[str, list] | None:
+def _box(box: Any) -> dict[str, list[Any]] | None:
     if box is None:
         return None
     return {'lower': [_bound(v) for v in box.lower], 'upper': [_bound(v) for v in box.upper]}
@@ -177,7 +177,7 @@ def _box(box: Any) -> dict[str, list] | None:
 def model_dict(memory: Any) -> dict[str, Any]:
     """Each action's regions as plain JSON (``null`` bounds are unbounded)."""
     known = memory.known_box()
-    regions: dict[str, list] = {}
+    regions: dict[str, list[Any]] = {}
     for action in memory.actions:
         regions[action] = [{
             'id': r.id,

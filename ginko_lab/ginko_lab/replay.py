@@ -33,7 +33,7 @@ class Snapshot:
 
     step: int
     action: str
-    regions: tuple
+    regions: tuple[Any, ...]
     """CharacteristicRegion of the action, in tree order."""
     known_lower: Optional[tuple[float, ...]]
     known_upper: Optional[tuple[float, ...]]
@@ -47,7 +47,7 @@ class Snapshot:
 class Replay:
     """A run learned again: per-step observations, region counts and partition snapshots."""
 
-    observations: list
+    observations: list[Any]
     region_counts: np.ndarray
     """(steps + 1, actions): regions of every action after k experiences."""
     actions: tuple[str, ...]

@@ -53,7 +53,7 @@ def default_out(paths: Sequence[Path]) -> Path:
     return common
 
 
-def _rate_json(analysis: Any) -> dict:
+def _rate_json(analysis: Any) -> dict[str, Any]:
     fit = analysis.fit
     return {
         'windows': [{'start': s, 'end': e, 'events': c, 'steps': x, 'rate': r}
@@ -240,7 +240,8 @@ def _planning(runs: Sequence[Run], replays: Sequence[Replay],
                     ('learned_simple', learned_model, False, 'steps'),
                     ('learned_reactive', learned_model, True, 'steps'),
                     ('learned_expected_steps', learned_model, True, 'expected_steps')):
-                checks = check_tasks(model, r.world, tasks, seed=r.sim_seed, cost=cost,
+                checks = check_tasks(model, r.world, tasks, seed=r.sim_seed,
+                                     cost=cost,  # type: ignore[arg-type]  # a Cost literal
                                      reactive=reactive)
                 groups[key].extend(checks)
                 if k == 0 and key == 'initial_reactive':
@@ -250,12 +251,12 @@ def _planning(runs: Sequence[Run], replays: Sequence[Replay],
         say('navigating the tasks offline with learning on (the planner\'s loop) ...')
         navigated: list[TaskCheck] = []
         for k, (r, p) in enumerate(zip(runs, replays)):
-            checks = navigate_tasks(p.memory, r.world, task_list(r), seed=r.sim_seed)
-            if checks is None:
+            trips = navigate_tasks(p.memory, r.world, task_list(r), seed=r.sim_seed)
+            if trips is None:
                 break
-            navigated.extend(checks)
+            navigated.extend(trips)
             if k == 0:
-                shown.navigated = checks
+                shown.navigated = trips
         planning: dict[str, Any] = {key: task_summary(v) for key, v in groups.items()}
         if navigated:
             planning['learned_navigator'] = task_summary(navigated)

@@ -82,7 +82,7 @@ def check_overrides(overrides: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def read_json(path: Path) -> Optional[dict]:
+def read_json(path: Path) -> Optional[dict[str, Any]]:
     """A JSON object from a run folder's file; None when there is no such file."""
     try:
         data = json.loads(path.read_text(encoding='utf-8'))

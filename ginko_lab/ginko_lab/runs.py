@@ -38,9 +38,9 @@ class Run:
 
     folder: Path
     """Where the run's files are (and where its report goes)."""
-    entries: list
+    entries: list[Any]
     """Experiences and ``{'relearn': {...}}`` requests, in stream order."""
-    parameters: dict
+    parameters: dict[str, Any]
     """Learner parameters (``initial_model`` as a dict or a path)."""
     parameters_source: str
     """``'bag'``, ``'session'`` or ``'defaults'``."""
@@ -50,7 +50,7 @@ class Run:
     sim_seed: int = 0
     seed: Optional[int] = None
     """The wander's seed (summary.json), else the simulator's."""
-    summary: Optional[dict] = None
+    summary: Optional[dict[str, Any]] = None
     wander_steps: Optional[int] = None
     """Experiences of the wander (summary.json ``steps``); the rest came from navigation."""
     offline: bool = False
@@ -91,7 +91,7 @@ def _is_bag(path: Path) -> bool:
         path.is_dir() and any(path.glob('*.mcap')) and not (path / JOURNAL).exists())
 
 
-def _bag_parameters(bag: OpenBag, notes: list[str]) -> Optional[dict]:
+def _bag_parameters(bag: OpenBag, notes: list[str]) -> Optional[dict[str, Any]]:
     """The learner's recorded parameters (the first: its start), or None."""
     try:
         columns, _ = read_topics(bag, [PARAMETERS_TOPIC])
@@ -103,7 +103,7 @@ def _bag_parameters(bag: OpenBag, notes: list[str]) -> Optional[dict]:
     return None
 
 
-def bag_entries(bag: OpenBag, sensor_names: Optional[Sequence[str]] = None) -> list:
+def bag_entries(bag: OpenBag, sensor_names: Optional[Sequence[str]] = None) -> list[Any]:
     """The experiences of a bag as the learner built them (with relearn requests in place).
 
     A relearn request recorded after ``n`` experiences comes before the ``n``-th; those
@@ -118,7 +118,7 @@ def bag_entries(bag: OpenBag, sensor_names: Optional[Sequence[str]] = None) -> l
         decode=decode).experiences()
     relearns = [parse_relearn(decode_message(RELEARNS_TOPIC, m, decode).data) for m in
                 columns.get(RELEARNS_TOPIC, TopicColumn.empty()).in_stream_order()]
-    entries: list = []
+    entries: list[Any] = []
     pending = sorted(relearns, key=lambda r: r.experiences)
     for i, exp in enumerate(experiences):
         while pending and pending[0].experiences <= i:

@@ -11,16 +11,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Optional, Sequence
+from typing import TYPE_CHECKING, Any, Optional, Sequence
 
 import numpy as np
 
 from ginko_lab.errors import LabError
 from ginko_lab.runs import Run
 
+if TYPE_CHECKING:  # the planner is imported when a task is checked
+    from ginko_planner.oqb.search import Cost
+
 __all__ = ['DEFAULT_TASKS', 'DETOUR_TASKS', 'TaskCheck', 'check_tasks', 'execute_task',
            'navigate_tasks', 'position_axes', 'task_list', 'task_summary']
 
+#: A navigation task: (goal lower bounds, goal upper bounds).
+Task = tuple[tuple[Any, ...], tuple[Any, ...]]
 DEFAULT_TASKS = (((8.0, 8.0), (9.5, 9.5)), ((0.5, 0.5), (1.5, 1.5)), ((8.0, 8.0), (9.5, 9.5)),
                  ((4.5, 0.5), (5.5, 1.5)), ((1.0, 8.0), (2.0, 9.0)), ((0.5, 0.5), (1.5, 1.5)))
 """The navigation tasks of ``scripts/ginko run`` (and of the ablation's cells) in the default
@@ -51,10 +56,10 @@ class TaskCheck:
     """Action steps executed."""
     patch_plans: int = 0
     message: str = ''
-    path: list = field(default_factory=list)
+    path: list[Any] = field(default_factory=list)
     """Positions visited (true positions of the simulated robot)."""
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         d = {k: v for k, v in self.__dict__.items() if k != 'path'}
         d['start'] = list(self.start)
         d['goal_lower'] = list(self.goal_lower)
@@ -62,9 +67,9 @@ class TaskCheck:
         return d
 
 
-def task_list(run: Run, *, detours: bool = True) -> list[tuple[tuple, tuple]]:
+def task_list(run: Run, *, detours: bool = True) -> list[Task]:
     """The run's navigation tasks (summary.json, else `run`'s), plus the detour set."""
-    tasks: list[tuple[tuple, tuple]] = []
+    tasks: list[Task] = []
     for t in (run.summary or {}).get('tasks') or []:
         try:
             tasks.append((tuple(float(v) for v in t['goal_lower']),
@@ -72,9 +77,9 @@ def task_list(run: Run, *, detours: bool = True) -> list[tuple[tuple, tuple]]:
         except (KeyError, TypeError, ValueError):
             continue
     if not tasks:
-        tasks = [tuple(map(tuple, t)) for t in DEFAULT_TASKS]
+        tasks = [(tuple(lo), tuple(hi)) for lo, hi in DEFAULT_TASKS]
     if detours:
-        tasks += [tuple(map(tuple, t)) for t in DETOUR_TASKS]
+        tasks += [(tuple(lo), tuple(hi)) for lo, hi in DETOUR_TASKS]
     return tasks
 
 
@@ -84,7 +89,7 @@ def _progress(before: np.ndarray, after: np.ndarray, behaviour: Sequence[int],
 
 
 def execute_task(sim: Any, model: Any, start: Sequence[float], goal: Any, *,
-                 cost: str = 'steps', reactive: bool = False, max_patches: int = 5,
+                 cost: Cost = 'steps', reactive: bool = False, max_patches: int = 5,
                  max_steps: int = 2000, stuck_after: int = 5) -> TaskCheck:
     """Plan from ``start`` to ``goal`` on ``model`` and execute the plan in ``sim``.
 
@@ -151,8 +156,8 @@ def execute_task(sim: Any, model: Any, start: Sequence[float], goal: Any, *,
     return check
 
 
-def check_tasks(model: Any, world_name: str, tasks: Sequence[tuple[tuple, tuple]], *,
-                seed: int = 0, cost: str = 'steps', reactive: bool = False) -> list[TaskCheck]:
+def check_tasks(model: Any, world_name: str, tasks: Sequence[Task], *,
+                seed: int = 0, cost: Cost = 'steps', reactive: bool = False) -> list[TaskCheck]:
     """Every task from the centre of the previous task's goal (the first from the start)."""
     from ginko_planner.oqb import PlanningModel, goal_box
     from ginko_sim.physics import Simulator
@@ -187,8 +192,8 @@ def position_axes(world: Any) -> tuple[int, int]:
     return x, y
 
 
-def navigate_tasks(memory: Any, world_name: str, tasks: Sequence[tuple[tuple, tuple]], *,
-                   seed: int = 0, cost: str = 'steps') -> Optional[list[TaskCheck]]:
+def navigate_tasks(memory: Any, world_name: str, tasks: Sequence[Task], *,
+                   seed: int = 0, cost: Cost = 'steps') -> Optional[list[TaskCheck]]:
     """The tasks by the planner's navigation loop in the pure simulator, learning on the way.
 
     ``ginko_planner.navigation.Navigator`` (what the planner node runs) on a copy of
@@ -207,7 +212,7 @@ def navigate_tasks(memory: Any, world_name: str, tasks: Sequence[tuple[tuple, tu
     world = load_world(world_name)
     sim = Simulator(world, seed=seed)
     learner = copy.deepcopy(memory)
-    path: list = []
+    path: list[Any] = []
 
     def world_step(action: str) -> list[float]:
         config = sim.step(action).tolist()
@@ -243,7 +248,7 @@ def navigate_tasks(memory: Any, world_name: str, tasks: Sequence[tuple[tuple, tu
     return out
 
 
-def task_summary(checks: Sequence[TaskCheck]) -> dict:
+def task_summary(checks: Sequence[TaskCheck]) -> dict[str, Any]:
     """Success rate, mean plan length, action steps and patch plans of checked tasks."""
     n = len(checks)
     ok = [c for c in checks if c.success]

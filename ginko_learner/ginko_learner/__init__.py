@@ -1,1 +1,2 @@
-"""Induction component of GINKO: qualitative behaviours, PLS induction and the region memory of characteristic regions."""
+"""Induction component of GINKO: qualitative behaviours, PLS induction and the region memory of
+characteristic regions."""

@@ -45,10 +45,10 @@ def build_msg(cls: type[M], **fields: Any) -> M:
     message's own setters, as the constructor does; a class of another layout, a call that
     does not give every field, and ``ROS_PYTHON_CHECK_FIELDS=1`` go through the constructor.
     """
-    names = None if _CHECK_FIELDS else _field_names(cls)
+    names = None if _CHECK_FIELDS else _field_names(cls)  # type: ignore[arg-type]
     if names is None or fields.keys() != names:
         return cls(**fields)
-    msg = cls.__new__(cls)
+    msg: Any = cls.__new__(cls)
     msg._check_fields = False  # what the constructor sets unless ROS_PYTHON_CHECK_FIELDS=1
     for name, value in fields.items():
         setattr(msg, name, value)

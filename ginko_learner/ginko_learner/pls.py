@@ -86,7 +86,7 @@ from ginko_learner.box import Box
 from ginko_learner.errors import DimensionMismatchError, InvalidDataError, InvalidParameterError
 
 try:  # the compiled split search (src/pls_native.c), built by setup.py where a C compiler is
-    from ginko_learner import _pls_native
+    from ginko_learner import _pls_native  # type: ignore[attr-defined]
 except ImportError:  # pragma: no cover - built without one: the same search in numpy
     _pls_native = None
     warnings.warn('the compiled PLS split search (ginko_learner/src/pls_native.c) is not built: '
@@ -479,7 +479,7 @@ def _fit_compiled(points: np.ndarray, codes: np.ndarray, classes: np.ndarray, bo
     labels = classes[np.argmax(counts, axis=1)].tolist()
     leaves = tuple(
         PLSLeaf(Box.of_floats(tuple(lo), tuple(up)), indices[offsets[k]:offsets[k + 1]],
-                label, tuple(c), node)
+                label, tuple(c), node)  # type: ignore[arg-type]  # counts are ints
         for k, (lo, up, label, c, node) in enumerate(zip(
             np.frombuffer(lower).reshape(-1, dim).tolist(),
             np.frombuffer(upper).reshape(-1, dim).tolist(), labels, counts.tolist(),
@@ -569,6 +569,7 @@ def _best_split(points: np.ndarray, codes: np.ndarray, orders: np.ndarray, n_cla
             null = ratio - t * math.sqrt((1.0 - u0) / u0) * (inv_sqrt_l + inv_sqrt_r)
             own_max = own if own_max is None else np.maximum(own_max, own)
             null_max = null if null_max is None else np.maximum(null_max, null)
+        assert own_max is not None and null_max is not None  # some class is present
         d_max = np.where(own_max > 0, null_max, -np.inf)
         i = int(np.argmax(d_max))
         if d_max[i] > best_d:

@@ -7,7 +7,7 @@ plan with a patch spliced in is sent on with the planner's steps unchanged.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Sequence, cast
 
 from ginko_learner.box import Box
 from ginko_learner.conversions import box_from_msg
@@ -47,7 +47,7 @@ def plan_to_msg(plan: MonitoredPlan, *, plan_id: int, revision: int,
                 goal: BoxMsg) -> ActivePlan:
     """An active plan of ``plan``'s steps (their messages), from its first step."""
     return ActivePlan(plan_id=plan_id, revision=revision, goal=goal, index=0, active=True,
-                      steps=[s.msg for s in plan.steps])
+                      steps=[cast(MessageStep, s).msg for s in plan.steps])
 
 
 def patch_request(pending: PatchRequest) -> PlanSrv.Request:

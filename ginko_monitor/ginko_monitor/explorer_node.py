@@ -31,7 +31,7 @@ from ginko_ros.streams import UndecodableLog
 try:
     from rclpy.experimental import EventsExecutor
 except ImportError:  # older rclpy
-    EventsExecutor = None
+    EventsExecutor = None  # type: ignore[assignment]
 
 RESEND_AFTER = 0.5  # s without an answer before a command is resent
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass
+from typing import cast
 
 import rclpy
 from ginko_msgs.msg import ActivePlan, Configuration, Experience, MonitorEvent
@@ -150,6 +151,7 @@ class MonitorNode(Node):
     def _request_patch(self, monitor: ReactiveMonitor, step: int) -> None:
         """The patch plan the monitor waits for: from where the OQB was left to its target."""
         pending = monitor.pending_patch
+        assert pending is not None  # a premature exit left one
         if not self._plan_client.service_is_ready():
             self._report(monitor.no_patch(f'{self._plan_client.srv_name} is not available'),
                          step, pending.configuration)
@@ -209,7 +211,9 @@ class MonitorNode(Node):
     def _publish_patched(self, asked: _Asked, patch_steps: int, result: MonitorResult) -> None:
         """The plan with the patch spliced in, as the next revision of the plan it patches."""
         base = self._plan_msg
-        msg = plan_to_msg(asked.monitor.plan, plan_id=base.plan_id, revision=base.revision + 1,
+        assert base is not None  # the plan the patch is for
+        plan = cast(MonitoredPlan, asked.monitor.plan)  # the monitor follows MonitoredPlans
+        msg = plan_to_msg(plan, plan_id=base.plan_id, revision=base.revision + 1,
                           goal=base.goal)
         msg.header.stamp = self.get_clock().now().to_msg()
         self._patch_pub.publish(msg)

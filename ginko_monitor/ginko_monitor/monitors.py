@@ -26,7 +26,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import Enum
-from typing import Callable, Protocol, Sequence, TypeVar
+from typing import Callable, Protocol, Self, Sequence, TypeVar
 
 from ginko_learner.box import Box
 from ginko_learner.errors import GinkoError, InvalidParameterError
@@ -34,21 +34,29 @@ from ginko_monitor.errors import InvalidMonitorInputError, PlanFinishedError
 
 
 class StepLike(Protocol):
-    """What a monitor reads of a plan step."""
+    """What a monitor reads of a plan step (read-only: frozen steps qualify)."""
 
-    action: str
-    oqb: Box
-    next_region: Box
-    expected_behaviour: tuple[int, ...]
+    @property
+    def action(self) -> str: ...
+
+    @property
+    def oqb(self) -> Box: ...
+
+    @property
+    def next_region(self) -> Box: ...
+
+    @property
+    def expected_behaviour(self) -> tuple[int, ...]: ...
 
 
 class PlanLike(Protocol):
-    """What a monitor reads of a plan, and the reactive monitor's splice."""
+    """What a monitor reads of a plan, and the reactive monitor's splice (a plan is patched
+    with a plan of its own type)."""
 
     @property
     def steps(self) -> Sequence[StepLike]: ...
 
-    def with_patch(self, index: int, patch: PlanLike) -> PlanLike: ...
+    def with_patch(self, index: int, patch: Self) -> Self: ...
 
 
 PatchPlanner = Callable[[tuple[float, ...], Box], PlanLike]

@@ -1,1 +1,2 @@
-"""Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server of GINKO."""
+"""Orthogonal-Qualitative Backprojection (OQB) planner, plan service and navigation action server
+of GINKO."""

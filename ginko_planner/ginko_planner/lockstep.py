@@ -121,6 +121,7 @@ class LockstepLink:
                 raise LinkError(f'the simulator did not execute {action} in {timeout} s')
             self._command_pub.publish(command)  # answered again, not executed again
         answer = self._answer
+        assert answer is not None  # answered() held
         if not answer.success:
             raise LinkError(f'the simulator rejected {action}: {answer.message}')
         step = answer.step

@@ -480,7 +480,9 @@ class Navigator:
             if still >= self._stall_limit:
                 if turned:
                     return used
-                opposite = [a for a in sides if usual[a] == tuple(-v for v in usual[side])]
+                back = usual[side]
+                assert back is not None  # sides have a usual behaviour
+                opposite = [a for a in sides if usual[a] == tuple(-v for v in back)]
                 others = [a for a in sides if a != side]
                 if not (opposite or others):
                     return used

@@ -221,7 +221,8 @@ class PlannerNode(Node):
         try:
             world = self._call(self._get_world, GetWorld.Request(), timeout=5.0)
         except NavigationAborted as err:
-            raise GinkoError(f'empty start and no current configuration: {err}; give a start')
+            raise GinkoError(
+                f'empty start and no current configuration: {err}; give a start') from err
         return list(world.configuration.values)
 
     def _open_link(self) -> LockstepLink:
@@ -256,6 +257,7 @@ class PlannerNode(Node):
 
     def world_step(self, action: str) -> list[float]:
         """Execute one action in lock-step through the navigation thread's own link."""
+        assert self._link is not None  # opened before the task
         try:
             step, values = self._link.step(action, self.get_parameter('step_timeout').value)
         except LinkError as err:
@@ -266,6 +268,7 @@ class PlannerNode(Node):
     def model_for_navigation(self):
         """The learner's model once it learned every step this task took (one service call)."""
         link, step = self._link, self._nav_step
+        assert link is not None  # opened before the task
         link.spin_until(lambda: link.learner_step >= step, 2.0)
         try:
             response = link.call(link.get_model, GetModel.Request(), 10.0)

@@ -18,9 +18,10 @@ length, so bytes that are no such message raise :class:`CdrError` instead of giv
 little-endian message of a layout seen before only has its numbers unpacked (the layout
 caches: a command 9 -> 2 us, an answer 13 -> 3 us; the learner's and the monitor's
 configurations, decoded by layout afresh before the codecs were one, 5.5 -> 1.5 us, their
-executed actions 4.1 -> 1.5 us, best of 7 on a loaded 2-core machine). :func:`configuration_layout` and :func:`executed_layout` say where the numbers of one
-message lie and which bytes every message of that layout shares, so a bag's messages decode as
-numpy columns. ``ginko_ros.layouts`` checks the layouts assumed here against the installed
+executed actions 4.1 -> 1.5 us, best of 7 on a loaded 2-core machine).
+:func:`configuration_layout` and :func:`executed_layout` say where the numbers of one message
+lie and which bytes every message of that layout shares, so a bag's messages decode as numpy
+columns. ``ginko_ros.layouts`` checks the layouts assumed here against the installed
 ``.msg`` definitions; the tests read every field back with rclpy and rosbags.
 """
 from __future__ import annotations
@@ -223,7 +224,7 @@ class _Reader:
         return self._u64(self.data, self._at(8, 8))[0]
 
     def stamp(self) -> tuple[int, int]:
-        return self._stamp(self.data, self._at(4, 8))  # type: ignore[return-value]
+        return self._stamp(self.data, self._at(4, 8))
 
     def boolean(self) -> bool:
         return self.data[self._at(1, 1)] != 0

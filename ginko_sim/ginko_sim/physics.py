@@ -284,6 +284,7 @@ class Simulator:
         if action.kind != 'axis':
             return self._step_turning_robot(action)
         axis = action.axis
+        assert axis is not None  # an 'axis' action has one
         sign = action.sign
         distance = self._step_size
         drift = 0.0
@@ -324,7 +325,7 @@ class Simulator:
             if angular_z != 0.0:
                 self._turn = self._turn_of(self.heading + angular_z * dt)
                 self._body.angle = self.heading
-            moves = [(linear_x * dt, None)]
+            moves: list[tuple[float, int | None]] = [(linear_x * dt, None)]
         else:
             moves = [(linear_x * dt, 0), (linear_y * dt, 1)]
         for distance, axis in moves:
@@ -501,7 +502,7 @@ class Simulator:
                 advance = (contact - start[axis]) / along
             if advance < travel:
                 travel = advance
-                face = None if contact is None else (axis, contact)
+                face = None if contact is None or axis is None else (axis, contact)
         if travel < _MIN_ADVANCE:
             return  # already at contact: nothing changes at all
         if travel >= distance:
@@ -538,7 +539,7 @@ class Simulator:
             # Ray queries only when the robot moved: a blocked step reads what it read before.
             for i, sensor in enumerate(self._sensors):
                 if sensor.kind == 'position':
-                    exact[i] = pos[sensor.axis]
+                    exact[i] = pos[sensor.axis]  # type: ignore[index]  # has an axis
                 elif sensor.kind == 'range':
                     exact[i] = self._range(sensor)
             self._exact_at = [pos[0], pos[1]]
@@ -570,6 +571,8 @@ class Simulator:
         hit = self._space.segment_query_first(start, end, 0.0, self._query_filter)
         if hit is None:
             return sensor.max_range
-        face = self._face_coordinate(hit, sensor.axis)
-        free = (face - pos[sensor.axis]) * sensor.sign - self._radius
+        axis = sensor.axis
+        assert axis is not None  # a range sensor has one
+        face = self._face_coordinate(hit, axis)
+        free = (face - pos[axis]) * sensor.sign - self._radius
         return min(max(free, 0.0), sensor.max_range)

@@ -50,7 +50,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 try:
     from rclpy.experimental import EventsExecutor
 except ImportError:  # older rclpy
-    EventsExecutor = None
+    EventsExecutor = None  # type: ignore[assignment]
 
 from ginko_ros import cdr, qos
 
@@ -165,7 +165,6 @@ class SimNode(Node):
         # Lock-step: the last command of each source and what answered it, so that a resend
         # (same nonzero id and stamp, after a lost answer) is answered again, not executed again.
         self._answered: dict[str, tuple[tuple[int, int, int], tuple]] = {}
-        self._clock = self.get_clock()
         # The two stream messages go out as CDR bytes made here (ginko_ros.cdr): rclpy's
         # conversion of a Python message costs as much again as the publish itself.
         self._config_cdr = cdr.ConfigurationEncoder(self._names, self._frame_id)

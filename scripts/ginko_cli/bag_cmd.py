@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _repair(bag: Path, out: Path | None, keep_original: bool) -> int:
-    from ginko_bag.reader import bag_files
+    from ginko_bag.files import bag_files
     from ginko_bag.repair import repair_bag
 
     if out is None:

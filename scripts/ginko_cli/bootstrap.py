@@ -119,8 +119,7 @@ def _run_logged(cmd: list[str], what: str, env: dict[str, str] | None = None,
         assert proc.stdout is not None
         for line in proc.stdout:
             log.write(line)
-            if echo and (line.startswith('Starting >>>') or line.startswith('Finished <<<')
-                         or line.startswith('Failed')):
+            if echo and line.startswith(('Starting >>>', 'Finished <<<', 'Failed')):
                 say(f'  {line.rstrip()}')
             elif time.monotonic() - last_beat > 15:
                 last_beat = time.monotonic()
@@ -165,7 +164,8 @@ def install_deps() -> None:
     (VENV / 'COLCON_IGNORE').touch()
     say('[2/4] installing ROS 2 Jazzy and the other pinned wheels into .venv '
         '(about a minute the first time)')
-    env = {**os.environ, '_ROS_WHEELS_BOOTSTRAP_COMPLETE': '1', 'PIP_DISABLE_PIP_VERSION_CHECK': '1'}
+    env = {**os.environ, '_ROS_WHEELS_BOOTSTRAP_COMPLETE': '1',
+           'PIP_DISABLE_PIP_VERSION_CHECK': '1'}
     _run_logged([str(VENV / 'bin' / 'python'), '-m', 'pip', 'install', '--no-input',
                  '-r', str(SCRIPTS / 'requirements.txt'), '-c', str(SCRIPTS / 'constraints.txt')],
                 'pip install', env=env)
@@ -307,7 +307,8 @@ def shell_lines(domain: int | None = None) -> str:
         lines.append(f'export {name}={shlex.quote(joined)}"${{{name}:+:${name}}}"')
     for name, value in FIXED_VARS.items():
         lines.append(f'export {name}={shlex.quote(value)}')
-    lines.append('export ROS_AUTOMATIC_DISCOVERY_RANGE="${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"')
+    lines.append('export ROS_AUTOMATIC_DISCOVERY_RANGE='
+                 '"${ROS_AUTOMATIC_DISCOVERY_RANGE:-LOCALHOST}"')
     if domain is not None:
         lines.append(f'export ROS_DOMAIN_ID={int(domain)}')
     lines.append(f'export GINKO_ROOT={shlex.quote(str(ROOT))}')

@@ -38,7 +38,8 @@ def add_graph_arguments(parser) -> None:
                         help='ROS_DOMAIN_ID 0..232; default (up): an exported ROS_DOMAIN_ID, '
                              'else a free one from 42 up')
     parser.add_argument('--world', default=None,
-                        help='world name (default, noisy, ranges, diffdrive) or path to a world YAML')
+                        help='world name (default, noisy, ranges, diffdrive) or path to a '
+                        'world YAML')
     parser.add_argument('--robot', type=Path, default=None, metavar='FILE',
                         help='GINKO on a ROS robot: its robot file (ginko_adapter/README.md); '
                              'starts ginko_adapter instead of the simulator, never resets')

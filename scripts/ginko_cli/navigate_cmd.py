@@ -37,7 +37,8 @@ def run(args: argparse.Namespace) -> int:
                 max_explore_steps=args.max_explore_steps,
                 ask_for_assistance=args.ask_for_assistance)
         except CommanderError as err:
-            raise CommandError(f'{err} (domain {domain}; is `scripts/ginko up` running?)')
+            raise CommandError(
+                f'{err} (domain {domain}; is `scripts/ginko up` running?)') from err
         if not accepted:
             print('goal rejected')
             return 1
@@ -55,6 +56,8 @@ def run(args: argparse.Namespace) -> int:
             commander.cancel_task()
             commander.wait_for_task(30.0)
         result = commander.get_result()
+    if result is None:
+        raise CommandError(f'no result from the navigation (domain {domain})')
     print(f'{"reached" if result.success else "failed"}: {result.message} '
           f'({result.steps_taken} steps, {result.patch_plans} patch plans, {result.replans} '
           f'replans, {result.explore_steps} exploration steps)')

@@ -13,7 +13,8 @@ from ginko_learner.box import format_box
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     accept_infinite_bounds(parser)
     parser.add_argument('--goal', type=float, nargs='+', required=True,
-                        metavar='BOUND', help='goal: one lower bound per sensor, then one upper bound '
+                        metavar='BOUND',
+                        help='goal: one lower bound per sensor, then one upper bound '
                         'each (inf, -inf accepted): 8 8 9.5 9.5; with x, y, heading: '
                         '8 8 -inf 9.5 9.5 inf')
     parser.add_argument('--start', type=float, nargs='*', default=[],
@@ -36,7 +37,8 @@ def run(args: argparse.Namespace) -> int:
             response = commander.plan(lower, upper, args.start, max_depth=args.max_depth,
                                       cost=args.cost)
         except CommanderError as err:
-            raise CommandError(f'{err} (domain {domain}; is `scripts/ginko up` running?)')
+            raise CommandError(
+                f'{err} (domain {domain}; is `scripts/ginko up` running?)') from err
     if args.json:
         print(json.dumps({
             'success': response.success, 'message': response.message,
@@ -52,6 +54,7 @@ def run(args: argparse.Namespace) -> int:
     print(f'plan from {list(response.start)} to {format_box(lower, upper)}: '
           f'{len(response.steps)} steps ({response.planning_time_ms:.2f} ms)')
     for i, step in enumerate(response.steps):
-        print(f'  {i + 1:>2}. {step.action:<12} in OQB {format_box(step.oqb.lower, step.oqb.upper)}'
+        oqb = format_box(step.oqb.lower, step.oqb.upper)
+        print(f'  {i + 1:>2}. {step.action:<12} in OQB {oqb}'
               f'  until {format_box(step.next_region.lower, step.next_region.upper)}')
     return 0

@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import Any, Sequence
 
 from ginko_cli import CommandError
 from ginko_cli.graph import (accept_infinite_bounds, add_graph_arguments, make_session,
@@ -71,7 +72,7 @@ class _Progress:
 
     def __init__(self) -> None:
         self.tty = sys.stdout.isatty()
-        self.bar = None
+        self.bar: Any = None  # a tqdm bar once the wander starts, False once closed
         self.learned = 0
         self.tenth = 0
 
@@ -102,7 +103,7 @@ def run_one(args: argparse.Namespace, out, seed: int) -> int:
     from ginko_commander.experiment import run_experiment
     from ginko_lab.tasks import DEFAULT_TASKS
     args.out = out
-    tasks = DEFAULT_TASKS if args.robot is None else []
+    tasks: Sequence[Any] = DEFAULT_TASKS if args.robot is None else []
     if args.goal:
         tasks = [parse_goal(goal) for goal in args.goal]
     session = make_session(args)

@@ -17,7 +17,7 @@ from ginko_bag.metadata import read_metadata
 from ginko_bag.reader import BagReader
 from ginko_bag.repair import repair_bag
 
-KILLED_WRITER = '''
+KILLED_WRITER = """
 import os, signal, sys
 from ginko_bag.writer import BagWriter
 writer = BagWriter(sys.argv[1], chunk_size=2048)
@@ -30,7 +30,7 @@ for i in range(int(sys.argv[2])):
     writer.write('/a' if i % 3 else '/b', data, 1000 + i, 900 + i, i)
 print(writer.pending_messages, flush=True)
 os.kill(os.getpid(), signal.SIGKILL)
-'''
+"""
 
 
 def _count_messages_with_stream_reader(path: Path) -> tuple[int, int]:

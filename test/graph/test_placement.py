@@ -15,7 +15,8 @@ from ginko_commander.session import (AUTO_MOST_CPUS, LOCKSTEP_NODES, GinkoSessio
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
-@given(st.frozensets(st.integers(0, 63), max_size=12), st.sampled_from(['off', 'lockstep', 'auto']))
+@given(st.frozensets(st.integers(0, 63), max_size=12),
+       st.sampled_from(['off', 'lockstep', 'auto']))
 def test_the_pair_gets_the_lowest_allowed_core_and_the_rest_the_others(allowed, mode):
     placed = lockstep_cpus(mode, allowed)
     if mode == 'off' or len(allowed) < 2 or (mode == 'auto' and len(allowed) > AUTO_MOST_CPUS):
@@ -26,7 +27,7 @@ def test_the_pair_gets_the_lowest_allowed_core_and_the_rest_the_others(allowed, 
 
 
 def test_an_unknown_placement_is_a_clear_error(tmp_path):
-    with pytest.raises(SessionError, match="cpu_affinity must be one of off, lockstep, auto"):
+    with pytest.raises(SessionError, match='cpu_affinity must be one of off, lockstep, auto'):
         lockstep_cpus('fastest', {0, 1})
     with pytest.raises(SessionError, match='cpu_affinity'):
         GinkoSession(out=tmp_path / 'run', cpu_affinity='fastest')

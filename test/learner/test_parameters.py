@@ -66,7 +66,7 @@ def test_values_are_normalised_as_a_params_file_and_a_recording_give_them():
 
 @pytest.mark.ros
 def test_the_learner_node_declares_every_parameter_with_its_default_and_description(ros_env):
-    code = '''
+    code = """
 import json, rclpy
 from ginko_learner.learner_node import LearnerNode
 rclpy.init()
@@ -79,7 +79,7 @@ for name, p in node._parameters.items():
 print(json.dumps(out))
 node.destroy_node()
 rclpy.shutdown()
-'''
+"""
     done = subprocess.run([sys.executable, '-c', code], env=ros_env, capture_output=True,
                           text=True, timeout=60)
     assert done.returncode == 0, done.stderr

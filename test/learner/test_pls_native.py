@@ -302,7 +302,7 @@ def test_the_numpy_searchs_answer_for_a_near_tie_is_checked_and_its_errors_propa
 def test_without_the_compiled_search_pls_warns_at_import_and_fits_the_same():
     """Where the extension is missing, importing ginko_learner.pls says so once (a
     RuntimeWarning naming the fix) and fit_pls gives the tree it gives here."""
-    code = '''
+    code = """
 import importlib.abc, json, sys, warnings
 class Block(importlib.abc.MetaPathFinder):
     def find_spec(self, name, path=None, target=None):
@@ -318,7 +318,7 @@ y = np.array([1, 1, 1, 0, 0, 0] * 20)
 tree = pls.fit_pls(X, y, positive_label=1)
 print(json.dumps([pls.COMPILED_SEARCH, [str(w.message) for w in caught],
                   tree.n_leaves, float(tree.threshold[0])]))
-'''
+"""
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=60)
     assert out.returncode == 0, out.stderr

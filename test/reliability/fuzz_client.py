@@ -209,8 +209,8 @@ def describe(fields: dict) -> dict:
     out = {}
     for key, value in fields.items():
         if isinstance(value, list):
-            out[key] = [f(v) for v in value[:6]] + (['...%d' % len(value)] if len(value) > 6
-                                                      else [])
+            out[key] = [f(v) for v in value[:6]] + ([f'...{len(value)}'] if len(value) > 6
+                                                       else [])
         elif isinstance(value, str):
             out[key] = value[:60] + (f'...({len(value)} chars)' if len(value) > 60 else '')
         else:

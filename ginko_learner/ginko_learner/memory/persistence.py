@@ -12,7 +12,7 @@ import json
 import math
 import zipfile
 from pathlib import Path
-from typing import Any, Mapping, Self, Union
+from typing import TYPE_CHECKING, Any, Mapping, Optional, Self, Sequence, Union
 
 import numpy as np
 
@@ -33,6 +33,31 @@ class _Persistence:
     counters and the sensor extremes) and restores a memory by constructing it with the saved
     parameters, then setting that state.
     """
+
+    # The state of RegionMemory this mixin reads and sets (declared for the type checker).
+    _sensor_names: tuple[str, ...]
+    _dim: int
+    _repartitioning: str
+    _consistency: str
+    _boundary: str
+    _passive_interval: int
+    _dead_band: np.ndarray
+    _t_alpha: Optional[float]
+    _min_samples_leaf: int
+    _max_depth: int
+    _alpha: float
+    experiences: int
+    misclassifications: int
+    repartitions: int
+    version: int
+    _next_id: int
+    _lower: list[float]
+    _upper: list[float]
+    _actions: dict[str, _Action]
+
+    if TYPE_CHECKING:
+        def __init__(self, sensor_names: Sequence[str], initial_model: Mapping[str, Any],
+                     **parameters: Any) -> None: ...
 
     def _parameters(self) -> dict[str, Any]:
         band = [float(v) for v in self._dead_band]
@@ -157,8 +182,8 @@ class _Persistence:
         tmp = p.with_name(p.name + '.tmp')
         if p.suffix == '.npz':
             meta = self._meta()
-            payload = {'meta': np.frombuffer(json.dumps(meta, allow_nan=False).encode(),
-                                             dtype=np.uint8)}
+            payload: dict[str, Any] = {
+                'meta': np.frombuffer(json.dumps(meta, allow_nan=False).encode(), dtype=np.uint8)}
             for i, state in enumerate(self._actions.values()):
                 payload[f'configs_{i}'] = state.configs[:state.n]
                 payload[f'changes_{i}'] = state.changes[:state.n]
@@ -211,10 +236,11 @@ class _Persistence:
                     raise ModelFileError('meta must describe actions')
                 arrays = {}
                 for i in range(len(meta['actions'])):
-                    arrays[i] = tuple(
+                    configs, changes, labels = (
                         _array(npz[f'{key}_{i}'], dtype, f'{key}_{i}')
                         for key, dtype in (('configs', float), ('changes', float),
                                            ('labels', np.int64)))
+                    arrays[i] = (configs, changes, labels)
             return cls._restore(meta, arrays)
         except ModelFileError as err:
             raise ModelFileError(f'{p}: {err}') from err

@@ -201,7 +201,7 @@ class RegionMemory(_Persistence):
         """The sensor extremes as a box: the paper's outer rectangle (None before data)."""
         if not self.experiences:
             return None
-        return Box(self.known_lower, self.known_upper)
+        return Box(tuple(self._lower), tuple(self._upper))
 
     def nominal(self, action: str) -> Behaviour:
         """The action's nominal behaviour from the initial model."""
@@ -251,7 +251,7 @@ class RegionMemory(_Persistence):
     def regions(self, action: Optional[str] = None) -> list[CharacteristicRegion]:
         """The regions of one action (or of all, in action order), in tree order."""
         names = self.actions if action is None else (self._action(action).name,)
-        out = []
+        out: list[CharacteristicRegion] = []
         for name in names:
             state = self._actions[name]
             out.extend(self._snapshot(state, r) for r in state.ordered_regions())

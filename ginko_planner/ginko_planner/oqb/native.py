@@ -20,7 +20,7 @@ from ginko_planner.oqb.subgoals import (
     _Found, _GoalTree, _keep_tree, _node_limit, _signed, _Subgoals)
 
 try:  # the compiled regression (src/oqb_native.c), built by setup.py where a C compiler is
-    from ginko_planner import _oqb_native
+    from ginko_planner import _oqb_native  # type: ignore[attr-defined]
 except ImportError:  # pragma: no cover - built without one: the same search in Python
     _oqb_native = None
 COMPILED_SEARCH: bool = _oqb_native is not None

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 
@@ -126,7 +126,8 @@ class PlanningModel:
             self.extent_upper = np.nanmax(both, axis=0)
         self._per_region: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._sweeps: dict[tuple[float, ...], tuple[list[int], list[list[float]]]] = {}
-        self._trees: dict[tuple[tuple[float, ...], tuple[float, ...], str], _GoalTree] = {}
+        # goal trees by (goal lower, goal upper, mode)
+        self._trees: dict[tuple[object, ...], _GoalTree] = {}
         self._optimistic: dict[tuple[object, ...], PlanningModel] = {}
         self._siblings: dict[float, PlanningModel] = {clearance: self}  # shared by siblings
         self._native: tuple[np.ndarray, ...] | None = None
@@ -243,7 +244,8 @@ class PlanningModel:
         if self._native is None:
             rows, bounds, penalty = self._region_rows('sweep')
             base = len(self.regions)
-            meta, records = [], []
+            meta: list[tuple[int, ...]] = []
+            records: list[Any] = []
             for c, cls in enumerate(self.classes):
                 meta.append((cls.axis, cls.sign, base + c, len(records), len(cls.records)))
                 records.extend(r[:4] for r in cls.records)

@@ -291,6 +291,7 @@ def _search_goal_tree(pm: PlanningModel, s: np.ndarray, goal: Box, max_depth: in
     _keep_tree(pm._trees, key, tree)
     if tree.levels is None:
         native._levels(tree)
+    assert tree.levels is not None  # _levels made them
     nodes = tree.nodes
     s_signed = np.concatenate([s, -s])
     depth = 1
