@@ -2,7 +2,7 @@
 
 The pure modules are found by walking the packages' sources; the node and ROS modules are the
 explicit list ``ROS_MODULES`` below, each with the reason it needs ROS. A new module is pure
-unless it is added there. Each module is imported alone in a fresh interpreter, so one module's
+unless it is added there. Each module is imported alone in a fresh process, so one module's
 imports cannot hide another's. The rule is ours (docs/development.md), after py_trees' split of
 a pure library and a thin ROS layer.
 """
@@ -26,6 +26,7 @@ ROS_MODULES = {
     'ginko_bag.conversions': 'recorder messages <-> core types',
     'ginko_bag.recorder_node': 'the recorder node',
     'ginko_commander': 're-exports GinkoCommander and GinkoSession',
+    'ginko_commander.errors': 'importing it runs the package\'s __init__ (GinkoCommander)',
     'ginko_commander.commander': 'an rclpy client of the graph',
     'ginko_commander.experiment': 'drives the graph through GinkoSession',
     'ginko_commander.player': 'publishes recorded experiences over ROS',
@@ -73,17 +74,53 @@ def modules(package: str) -> list[str]:
 ALL = [name for package in PACKAGES for name in modules(package)]
 PURE = [name for name in ALL if name not in ROS_MODULES]
 
-PROBE = ('import json, sys\n'
-         '__import__(sys.argv[1])\n'
-         'print(json.dumps(sorted(sys.modules)))\n')
+# Each module is imported in a process of its own, forked from an interpreter that has imported
+# only the standard library and PRELOAD (pure, and what nearly every module imports): the same
+# check as a new interpreter per module, without paying for numpy's import 130 times.
+PRELOAD = ('numpy', 'yaml')
+PROBE = """
+import json, os, sys
+for name in sys.argv[1].split(','):
+    __import__(name)
+print(json.dumps({'': sorted(sys.modules)}), flush=True)
+for name in sys.argv[2].split(','):
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        os.close(r)
+        try:
+            __import__(name)
+            out = {name: sorted(sys.modules)}
+        except BaseException as err:
+            out = {name: 'error: ' + repr(err)}
+        with os.fdopen(w, 'w') as f:
+            f.write(json.dumps(out))
+        os._exit(0)
+    os.close(w)
+    with os.fdopen(r) as f:
+        text = f.read()
+    _, status = os.waitpid(pid, 0)
+    print(text or json.dumps({name: f'error: exit status {status}, no output'}), flush=True)
+"""
 
 
-def imported_by(name: str) -> list[str]:
-    """``sys.modules`` after importing ``name`` alone in a fresh interpreter."""
-    done = subprocess.run([sys.executable, '-c', PROBE, name], capture_output=True, text=True,
-                          timeout=120)
+@pytest.fixture(scope='module')
+def imported() -> dict[str, list[str]]:
+    """``sys.modules`` after importing each module alone (and, under '', the preloaded ones)."""
+    done = subprocess.run([sys.executable, '-c', PROBE, ','.join(PRELOAD), ','.join(ALL)],
+                          capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
-    return json.loads(done.stdout.splitlines()[-1])
+    result: dict[str, list[str]] = {}
+    for line in done.stdout.splitlines():
+        result.update(json.loads(line))
+    return result
+
+
+def imported_by(imported: dict[str, list[str]], name: str) -> list[str]:
+    """``sys.modules`` after importing ``name``; fails with the error if the import raised."""
+    modules = imported[name]
+    assert not isinstance(modules, str), f'importing {name} failed: {modules}'
+    return modules
 
 
 def unwanted(name: str, imported: list[str]) -> list[str]:
@@ -92,23 +129,27 @@ def unwanted(name: str, imported: list[str]) -> list[str]:
     return sorted(m for m in imported if is_ros(m.split('.')[0]) or m.split('.')[0] in out)
 
 
+def test_the_preloaded_modules_are_pure(imported):
+    assert unwanted('', imported['']) == []
+
+
 @pytest.mark.parametrize('name', PURE)
-def test_importing_a_pure_module_leaves_ros_out_of_sys_modules(name):
-    bad = unwanted(name, imported_by(name))
+def test_importing_a_pure_module_leaves_ros_out_of_sys_modules(imported, name):
+    bad = unwanted(name, imported_by(imported, name))
     assert bad == [], f'{name} imports {bad[:10]}: make it pure or list it in ROS_MODULES'
 
 
 @pytest.mark.parametrize('name', sorted(ROS_MODULES))
-def test_every_listed_ros_module_exists_and_does_import_ros(name):
+def test_every_listed_ros_module_exists_and_does_import_ros(imported, name):
     """The list is honest: a module that is pure after all belongs in PURE (and the check that
     the pure modules rely on finds ROS where it is)."""
     assert name in ALL, f'{name} is listed in ROS_MODULES but is not a module of the packages'
-    assert [m for m in imported_by(name) if is_ros(m.split('.')[0])] != [], (
+    assert [m for m in imported_by(imported, name) if is_ros(m.split('.')[0])] != [], (
         f'{name} imports no ROS: take it out of ROS_MODULES')
 
 
 def test_the_walk_finds_every_package_and_the_lab_has_its_modules():
-    tops = {name.split('.')[0] for name in PURE}
+    tops = {name.split('.')[0] for name in ALL}
     assert tops == set(PACKAGES)
     assert {'ginko_lab', 'ginko_lab.runs', 'ginko_lab.relearn', 'ginko_lab.replay',
             'ginko_lab.tasks', 'ginko_lab.analysis', 'ginko_lab.report', 'ginko_lab.ablation',
