@@ -13,6 +13,7 @@ import sys
 import time
 from dataclasses import fields, replace
 from pathlib import Path
+from typing import Optional
 
 import rclpy
 from ginko_msgs.msg import Configuration, ExecutedAction, Experience, LearnerStatus
@@ -24,6 +25,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from visualization_msgs.msg import MarkerArray
 
+from ginko_learner.box import Box
 from ginko_learner.conversions import ModelMessages, region_to_msg
 from ginko_learner.errors import GinkoError
 from ginko_learner.experience import ExperienceBuilder
@@ -106,7 +108,7 @@ class LearnerNode(Node):
         self._sensor_names = list(self.memory.sensor_names)
         self._names_warned = False
         self._published_version = -1
-        self._published_known = None
+        self._published_known: Optional[Box] = None
         self._messages = ModelMessages()  # unchanged regions keep their messages
 
         # Each stream callback also takes whatever else is queued on both streams (see

@@ -48,7 +48,7 @@ def _outline(box: BoxMsg, lo: Sequence[float], hi: Sequence[float], ns: str, ind
     stay visible under them), clipped to [lo, hi]; None with fewer than two sensors."""
     if len(box.lower) < 2:
         return None
-    xy = Box(list(box.lower[:2]), list(box.upper[:2])).clip(lo, hi)
+    xy = Box(tuple(box.lower[:2]), tuple(box.upper[:2])).clip(lo, hi)
     (x0, y0), (x1, y1) = xy.lower, xy.upper
     m = Marker(ns=ns, id=index, type=Marker.LINE_STRIP, action=Marker.ADD, color=colour)
     m.header.frame_id = frame_id

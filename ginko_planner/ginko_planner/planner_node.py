@@ -16,6 +16,7 @@ import itertools
 import sys
 import threading
 import time
+from typing import Sequence
 
 import rclpy
 from ginko_msgs.action import NavigateToRegion
@@ -181,6 +182,7 @@ class PlannerNode(Node):
         msg, pm = self._model()
         if pm is None:
             raise GinkoError('no model yet: the learner has not published /ginko/model')
+        assert msg is not None  # published with the planning model
         goal = goal_box(request.goal_lower, request.goal_upper)
         start = list(request.start) if request.start else self.current_configuration()
         # Optimistic: where the model has no evidence its exceptions are not trusted and the
@@ -371,7 +373,8 @@ class PlannerNode(Node):
         budget = request.max_steps or p('max_steps').value
         with self._model_lock:
             msg = self._model_msg
-        known = (msg.known_lower, msg.known_upper, msg.sensor_names) if msg else ([], [], [])
+        known: tuple[Sequence[float], Sequence[float], Sequence[str]] = (
+            (msg.known_lower, msg.known_upper, msg.sensor_names) if msg else ([], [], []))
         if not request.max_steps and goal_note(request.goal_lower, request.goal_upper, *known,
                                                budget):
             budget = min(budget, p('max_steps_unseen').value)

@@ -70,7 +70,7 @@ def test_unseen_starts_plan_with_a_note_and_unseen_goals_get_the_smaller_budget(
         assert answer.status == GoalStatus.STATUS_ABORTED and not result.success
         assert result.step_budget == budget
         assert result.steps_taken <= budget
-        assert f'the goal lies outside every configuration seen so far (x [50, 51] > ' in \
+        assert 'the goal lies outside every configuration seen so far (x [50, 51] > ' in \
             result.message
         assert result.message.endswith(f'accepted with a step budget of {budget}'), \
             result.message

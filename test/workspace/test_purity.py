@@ -24,6 +24,7 @@ ROS_MODULES = {
     'ginko_adapter.adapter_node': 'the adapter node',
     'ginko_adapter.conversions': 'robot messages <-> core types',
     'ginko_bag.conversions': 'recorder messages <-> core types',
+    'ginko_bag.foxglove_node': 'the Foxglove live-view node',
     'ginko_bag.recorder_node': 'the recorder node',
     'ginko_commander': 're-exports GinkoCommander and GinkoSession',
     'ginko_commander.errors': 'importing it runs the package\'s __init__ (GinkoCommander)',
