@@ -10,6 +10,7 @@ Usage, in the project's environment (``eval "$(scripts/ginko env)"``)::
 
     python bench/experiment.py --steps 20000 --seeds 5 --world default --out runs/offline
     python bench/experiment.py --world noisy --set dead_band=0.05 --out runs/offline-noisy
+    python bench/experiment.py --profile paper --out runs/offline-paper
 
 Prints the report's acceptance lines; the last line is the report.json's headline numbers.
 """
@@ -43,6 +44,8 @@ def main(argv: Optional[list[str]] = None) -> int:
     parser.add_argument('--first-seed', type=int, default=0)
     parser.add_argument('--world', default='default')
     parser.add_argument('--max-hold', type=int, default=10)
+    parser.add_argument('--profile', choices=('default', 'paper'), default='default',
+                        help='the profile the runs are made with (ginko_lab.profiles)')
     parser.add_argument('--set', action='append', default=[], metavar='PARAM=VALUE',
                         help='a learner parameter, e.g. dead_band=0.05 or boundary=liberal')
     parser.add_argument('--out', type=Path, default=ROOT / 'runs' / 'offline')
@@ -59,7 +62,7 @@ def main(argv: Optional[list[str]] = None) -> int:
     for seed in range(args.first_seed, args.first_seed + args.seeds):
         runs.append(write_offline_run(args.out / f'seed{seed}', world=args.world, seed=seed,
                                       steps=args.steps, max_hold=args.max_hold,
-                                      learner=learner))
+                                      learner=learner, profile=args.profile))
     print(f'{len(runs)} offline runs of {args.steps} steps in {time.monotonic() - start:.1f} s')
     if args.no_report:
         return 0
@@ -71,7 +74,8 @@ def main(argv: Optional[list[str]] = None) -> int:
         return 2
     print(f'wrote {path}')
     data = json.loads((args.out / 'report.json').read_text())
-    keys = ('seeds', 'misclassification_first_1000', 'misclassification_last_5000',
+    keys = ('profile', 'seeds', 'first_split_delay_steps', 'misclassification_first_1000',
+            'misclassification_last_5000',
             'decay_rate', 'decay_rate_ci95', 'decay_p_value', 'regions_final',
             'nav_success_learned', 'nav_success_initial', 'noise_floor')
     print(json.dumps({k: data.get(k) for k in keys}))

@@ -10,7 +10,7 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
-        ('share/' + package_name + '/params', ['params/default.yaml']),
+        ('share/' + package_name + '/params', ['params/default.yaml', 'params/paper.yaml']),
     ],
     install_requires=['setuptools'],
     zip_safe=True,

@@ -71,6 +71,8 @@ class Ablation:
     noisy_dead_band: float = NOISY_DEAD_BAND
     domain_base: Optional[int] = None
     """Job slot i runs on ROS domain ``domain_base + i`` (None: any free domain)."""
+    profile: str = 'default'
+    """The profile every cell starts from (``ginko_lab.profiles``); the cell's strategy wins."""
 
     def __post_init__(self) -> None:
         for name in ('steps', 'seeds', 'jobs'):
@@ -110,6 +112,7 @@ def plan_cells(ablation: Ablation) -> list[dict]:
                 specs.append({
                     'world': world, 'strategy': name, 'cost': cost, 'seed': seed,
                     'steps': ablation.steps, 'tasks': ablation.tasks,
+                    'profile': ablation.profile,
                     'learner': {'boundary': boundary, 'repartitioning': repartitioning,
                                 'consistency': consistency, **learner_extra},
                     'out': str(ablation.out / f'{tag}/seed{seed}')})
@@ -131,7 +134,9 @@ def run_cell(spec: dict, domain: Optional[int]) -> dict:
     started = time.monotonic()
     steps = int(spec['steps'])
     try:
-        session = GinkoSession(out=out, domain=domain, record=False, overrides=overrides)
+        from ginko_lab.profiles import profile_file
+        session = GinkoSession(out=out, domain=domain, record=False, overrides=overrides,
+                               params=profile_file(spec.get('profile', 'default')))
         graph = run_experiment(session, steps=steps, seed=int(spec['seed']),
                                tasks=DEFAULT_TASKS[:int(spec['tasks'])], grace=WANDER_GRACE,
                                plan_costs=COSTS, task_timeout=TASK_TIMEOUT, settle=0.5)

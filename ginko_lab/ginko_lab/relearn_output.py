@@ -23,6 +23,7 @@ from typing import Any, Callable, Mapping, Optional
 
 from ginko_lab.bag_columns import OpenBag
 from ginko_lab.errors import LabError
+from ginko_lab.profiles import learning_overrides
 from ginko_lab.relearn import RelearnResult, relearn_bag
 from ginko_lab.run_parameters import load_parameters, run_folder_parameters
 from ginko_lab.runs import resolve_bag
@@ -52,9 +53,12 @@ def relearn_to_folder(path: Path, *, out: Optional[Path] = None,
                       repartitioning: Optional[str] = None, consistency: Optional[str] = None,
                       boundary: Optional[str] = None, passive_interval: Optional[int] = None,
                       salvage: bool = False, params: Optional[Path] = None,
-                      pictures: bool = True,
+                      pictures: bool = True, profile: Optional[str] = None,
                       progress: Optional[Callable[[int, int], None]] = None) -> RelearnRun:
     """``scripts/ginko relearn PATH`` from Python, with the command's options as keywords.
+
+    ``profile``: learn as that profile (``ginko_lab.profiles``) would, the strategy options
+    still winning over it.
 
     Raises:
         LabError: what makes the bag, its parameters or the output folder unusable.
@@ -68,6 +72,9 @@ def relearn_to_folder(path: Path, *, out: Optional[Path] = None,
         raise LabError(f'--passive-interval must be >= 1, got {passive_interval}')
     overrides = {'repartitioning': repartitioning, 'consistency': consistency,
                  'boundary': boundary, 'passive_interval': passive_interval}
+    if profile is not None:
+        overrides = {**learning_overrides(profile),
+                     **{k: v for k, v in overrides.items() if v is not None}}
     given = load_parameters(params) if params is not None else None
     if given is None and run_folder is not None:
         given = run_folder_parameters(run_folder)

@@ -27,10 +27,12 @@ import numpy as np
 
 from ginko_lab.acceptance import acceptance
 from ginko_lab.errors import LabError
+from ginko_lab.first_split import first_split, median_delay
 from ginko_lab.figures import (FIGURES, figure_final, figure_planning, figure_rate,
                                figure_regions, figure_sequence)
 from ginko_lab.jsonable import finite, json_safe
 from ginko_lab.noise import noise_floor
+from ginko_lab.profiles import apply_profile
 from ginko_lab.replay import Replay, replay
 from ginko_lab.report_markdown import render_markdown
 from ginko_lab.runs import Run, load_run
@@ -74,11 +76,12 @@ def _rate_json(analysis: Any) -> dict:
 
 
 def write_report(run_dirs: Sequence[Path], out: Optional[Path] = None, *, plans: bool = True,
-                 say: Callable[[str], None] = print) -> Path:
+                 say: Callable[[str], None] = print, profile: Optional[str] = None) -> Path:
     """Report one run or pool several (seeds); return the path of report.md.
 
-    ``scripts/ginko report RUN... [--out DIR] [--no-plans]`` from Python; ``say`` gets the
-    progress lines.
+    ``scripts/ginko report RUN... [--out DIR] [--no-plans] [--profile NAME]`` from Python;
+    ``say`` gets the progress lines. ``profile`` learns and plans the runs as that profile
+    would (``ginko_lab.profiles.apply_profile``); by default each run's own.
 
     Raises:
         LabError: a run that cannot be read or learned again, an unusable ``out``.
@@ -91,6 +94,9 @@ def write_report(run_dirs: Sequence[Path], out: Optional[Path] = None, *, plans:
     if not run_dirs:
         raise LabError('no run to report')
     runs: list[Run] = [load_run(Path(p)) for p in run_dirs]
+    if profile is not None:
+        for r in runs:
+            apply_profile(r, profile)
     for r in runs:
         for note in r.notes:
             say(f'ginko report: {note}')
@@ -160,8 +166,13 @@ def write_report(run_dirs: Sequence[Path], out: Optional[Path] = None, *, plans:
 
     final_counts = {a: float(np.mean([p.region_counts[-1, j] for p in replays]))
                     for j, a in enumerate(replays[0].actions)}
+    splits = [first_split(p, steps=n) for p in replays]
     data = {
         'runs': [str(r.folder) for r in runs], 'world': world.name,
+        'profile': (runs[0].profile if len({r.profile for r in runs}) == 1 else
+                    sorted({r.profile for r in runs})),
+        'first_split_delay_steps': median_delay(splits),
+        'first_split_per_seed': [{'seed': r.seed, **s.as_dict()} for r, s in zip(runs, splits)],
         'seeds': [r.seed for r in runs],
         'steps_analysed': n, 'experiences': [len(p.observations) for p in replays],
         'source': [r.source for r in runs], 'offline': [r.offline for r in runs],
@@ -241,7 +252,7 @@ def _planning(runs: Sequence[Run], replays: Sequence[Replay],
                     ('learned_reactive', learned_model, True, 'steps'),
                     ('learned_expected_steps', learned_model, True, 'expected_steps')):
                 checks = check_tasks(model, r.world, tasks, seed=r.sim_seed, cost=cost,
-                                     reactive=reactive)
+                                     reactive=reactive, oqb=r.planner.get('oqb', 'sweep'))
                 groups[key].extend(checks)
                 if k == 0 and key == 'initial_reactive':
                     shown.initial = checks
@@ -250,7 +261,8 @@ def _planning(runs: Sequence[Run], replays: Sequence[Replay],
         say('navigating the tasks offline with learning on (the planner\'s loop) ...')
         navigated: list[TaskCheck] = []
         for k, (r, p) in enumerate(zip(runs, replays)):
-            checks = navigate_tasks(p.memory, r.world, task_list(r), seed=r.sim_seed)
+            checks = navigate_tasks(p.memory, r.world, task_list(r), seed=r.sim_seed,
+                                    planner=r.planner)
             if checks is None:
                 break
             navigated.extend(checks)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Optional
+from typing import Any, Mapping, Optional, Sequence
 
 from ginko_lab.errors import LabError
 from ginko_lab.topics import PARAMETERS_TOPIC, RELEARNS_TOPIC
@@ -21,10 +21,13 @@ from ginko_learner.initial_model import default_initial_model_path
 
 __all__ = ['OVERRIDES', 'RelearnRequest', 'check_overrides', 'learner_section',
            'load_parameters', 'parse_parameters', 'parse_relearn', 'read_json',
-           'run_folder_parameters', 'session_parameters', 'with_initial_model']
+           'run_folder_parameters', 'session_parameters', 'session_sections',
+           'with_initial_model']
 
-OVERRIDES = ('repartitioning', 'consistency', 'boundary', 'passive_interval')
-"""Learner parameters that relearning's ``overrides`` may replace."""
+OVERRIDES = ('repartitioning', 'consistency', 'boundary', 'passive_interval', 'significance',
+             't_alpha', 'split_ranking')
+"""Learner parameters that relearning's ``overrides`` (and a profile, ``ginko_lab.profiles``)
+may replace; a run's initial model and dead band (its world's noise) stay its own."""
 
 _MAX_PARAMS_BYTES = 1 << 20
 
@@ -150,12 +153,19 @@ def session_parameters(session: Optional[Mapping[str, Any]]
     """The learner's and the simulator's parameters a session started with: its params file's
     sections, then its per-node overrides; and the params file read (None: no session, it
     names none, or it is unreadable, which counts as empty: the overrides still hold)."""
+    (learner, sim), params_file = session_sections(session, ('ginko_learner', 'ginko_sim'))
+    return learner, sim, params_file
+
+
+def session_sections(session: Optional[Mapping[str, Any]], names: Sequence[str]
+                     ) -> tuple[list[dict[str, Any]], Optional[Path]]:
+    """The parameters of the nodes ``names`` a session started with (as
+    :func:`session_parameters`), and the params file read."""
     import yaml
 
-    learner: dict[str, Any] = {}
-    sim: dict[str, Any] = {}
+    sections: list[dict[str, Any]] = [{} for _ in names]
     if session is None:
-        return learner, sim, None
+        return sections, None
     params_file = Path(session['params']) if session.get('params') else None
     if params_file is not None:
         try:
@@ -163,17 +173,17 @@ def session_parameters(session: Optional[Mapping[str, Any]]
         except (OSError, UnicodeDecodeError, yaml.YAMLError):
             data, params_file = {}, None
         if isinstance(data, dict):
-            for name, target in (('ginko_learner', learner), ('ginko_sim', sim)):
+            for name, target in zip(names, sections):
                 section = data.get(name)
                 if isinstance(section, dict) and isinstance(section.get('ros__parameters'),
                                                             dict):
                     target.update(section['ros__parameters'])
     nodes = session.get('nodes') or {}
-    for name, target in (('ginko_learner', learner), ('ginko_sim', sim)):
+    for name, target in zip(names, sections):
         overrides = (nodes.get(name) or {}).get('parameters') or {}
         if isinstance(overrides, dict):
             target.update(overrides)
-    return learner, sim, params_file
+    return sections, params_file
 
 
 def run_folder_parameters(run_folder: Path) -> Optional[dict[str, Any]]:

@@ -18,8 +18,8 @@ from typing import Any, Optional, Sequence
 from ginko_lab.bag_columns import OpenBag, TopicColumn, decode_message, open_bag, read_topics
 from ginko_lab.errors import LabError
 from ginko_lab.experiences import stream_experiences
-from ginko_lab.run_parameters import (parse_parameters, parse_relearn, read_json,
-                                      session_parameters)
+from ginko_lab.profiles import profile_name
+from ginko_lab.run_parameters import parse_parameters, parse_relearn, read_json, session_sections
 from ginko_lab.topics import (CONFIGURATION_TOPIC, EXECUTED_ACTION_TOPIC, PARAMETERS_TOPIC,
                               RELEARNS_TOPIC)
 from ginko_learner.initial_model import default_initial_model_path
@@ -57,6 +57,12 @@ class Run:
     """Made in-process by ``ginko_lab.offline`` (pure simulator, no ROS graph)."""
     notes: list[str] = field(default_factory=list)
     """What the reader of a report should know about how the run was read."""
+    profile: str = 'default'
+    """The profile the run was made with (``ginko_lab.profiles``; 'custom': a file of one's
+    own)."""
+    planner: dict = field(default_factory=dict)
+    """The planner's parameters it started with (its navigation choices:
+    ``ginko_planner.parameters``)."""
 
     @property
     def label(self) -> str:
@@ -149,7 +155,9 @@ def load_run(path: Path) -> Run:
         bag_path = folder / RUN_BAG if (folder / RUN_BAG).exists() else None
     session = read_json(folder / 'session.json')
     summary = read_json(folder / 'summary.json')
-    learner, sim, _ = session_parameters(session)
+    (learner, sim, planner), params_file = session_sections(
+        session, ('ginko_learner', 'ginko_sim', 'ginko_planner'))
+    profile = str((session or {}).get('profile') or profile_name(params_file))
     notes: list[str] = []
     bag = None
     if bag_path is not None:
@@ -192,4 +200,5 @@ def load_run(path: Path) -> Run:
                source=kind, world=world, sim_seed=sim_seed,
                seed=int(seed) if isinstance(seed, int) else None, summary=summary,
                wander_steps=int(steps) if isinstance(steps, int) and steps > 0 else None,
-               offline=bool((session or {}).get('offline')), notes=notes)
+               offline=bool((session or {}).get('offline')), notes=notes, profile=profile,
+               planner=planner)

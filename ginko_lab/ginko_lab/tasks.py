@@ -85,7 +85,7 @@ def _progress(before: np.ndarray, after: np.ndarray, behaviour: Sequence[int],
 
 def execute_task(sim: Any, model: Any, start: Sequence[float], goal: Any, *,
                  cost: str = 'steps', reactive: bool = False, max_patches: int = 5,
-                 max_steps: int = 2000, stuck_after: int = 5) -> TaskCheck:
+                 max_steps: int = 2000, stuck_after: int = 5, oqb: str = 'sweep') -> TaskCheck:
     """Plan from ``start`` to ``goal`` on ``model`` and execute the plan in ``sim``.
 
     Each plan step's action is repeated until its next region is entered. The step fails when
@@ -99,7 +99,7 @@ def execute_task(sim: Any, model: Any, start: Sequence[float], goal: Any, *,
     check = TaskCheck(tuple(float(v) for v in start), goal.lower, goal.upper, False, False)
     check.path.append(sim.position)
     try:
-        current = make_plan(model, config, goal, cost=cost)
+        current = make_plan(model, config, goal, cost=cost, oqb=oqb)
     except PlanningError as err:
         check.message = f'no plan: {err}'
         return check
@@ -137,7 +137,7 @@ def execute_task(sim: Any, model: Any, start: Sequence[float], goal: Any, *,
                 check.message = failure
                 return check
             try:
-                patch = make_plan(model, config, step.next_region, cost=cost)
+                patch = make_plan(model, config, step.next_region, cost=cost, oqb=oqb)
             except PlanningError as err:
                 check.message = f'{failure}; no patch plan: {err}'
                 return check
@@ -152,8 +152,10 @@ def execute_task(sim: Any, model: Any, start: Sequence[float], goal: Any, *,
 
 
 def check_tasks(model: Any, world_name: str, tasks: Sequence[tuple[tuple, tuple]], *,
-                seed: int = 0, cost: str = 'steps', reactive: bool = False) -> list[TaskCheck]:
-    """Every task from the centre of the previous task's goal (the first from the start)."""
+                seed: int = 0, cost: str = 'steps', reactive: bool = False,
+                oqb: str = 'sweep') -> list[TaskCheck]:
+    """Every task from the centre of the previous task's goal (the first from the start), with
+    plans of the ``oqb`` reading (a profile's: ``sweep`` by default, ``paper``)."""
     from ginko_planner.oqb import PlanningModel, goal_box
     from ginko_sim.physics import Simulator
     from ginko_sim.world import load_world
@@ -175,7 +177,8 @@ def check_tasks(model: Any, world_name: str, tasks: Sequence[tuple[tuple, tuple]
         if goal.dim != dim or len(world.sensors) != dim:
             raise LabError(f'task goal {lower}..{upper} has {goal.dim} dimensions; the '
                                f'model has {dim} sensors')
-        out.append(execute_task(sim, planning, start, goal, cost=cost, reactive=reactive))
+        out.append(execute_task(sim, planning, start, goal, cost=cost, reactive=reactive,
+                                oqb=oqb))
         start = tuple(0.5 * (a + b) for a, b in zip(lower, upper))
     return out
 
@@ -188,12 +191,14 @@ def position_axes(world: Any) -> tuple[int, int]:
 
 
 def navigate_tasks(memory: Any, world_name: str, tasks: Sequence[tuple[tuple, tuple]], *,
-                   seed: int = 0, cost: str = 'steps') -> Optional[list[TaskCheck]]:
+                   seed: int = 0, cost: str = 'steps',
+                   planner: Optional[dict] = None) -> Optional[list[TaskCheck]]:
     """The tasks by the planner's navigation loop in the pure simulator, learning on the way.
 
     ``ginko_planner.navigation.Navigator`` (what the planner node runs) on a copy of
     ``memory``: plans, reactive monitoring, relearning and exploration, every step learned, the
-    model carried from task to task as in a live run. None when the loop is not installed.
+    model carried from task to task as in a live run; ``planner``: the planner node's
+    parameters (a profile's: ``ginko_planner.parameters``). None when the loop is not installed.
     """
     import copy
     try:
@@ -214,7 +219,9 @@ def navigate_tasks(memory: Any, world_name: str, tasks: Sequence[tuple[tuple, tu
         path.append(sim.position)
         return config
 
-    navigator = Navigator(world_step, learner, cost=cost, seed=seed)
+    from ginko_planner.parameters import NavigationParameters
+    options = NavigationParameters.from_mapping(planner or {}).navigator_options()
+    navigator = Navigator(world_step, learner, cost=cost, seed=seed, **options)
     out = []
     start: tuple[float, ...] = tuple(world.start)
     axes = position_axes(world)

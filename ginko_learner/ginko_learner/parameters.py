@@ -4,8 +4,11 @@
 experiences: the paper's two repartitioning parameters (``repartitioning``: complete or
 incremental; ``consistency``: active or passive checking) and its two boundary placements
 (``boundary``), and our additions: ``passive_interval`` (when passive checking repartitions:
-the paper leaves it open) and ``dead_band`` (how large a change still reads as constant). The
-``initial_model`` is the paper's initial description of the robot's capabilities.
+the paper leaves it open) and ``dead_band`` (how large a change still reads as constant). PLS's
+confidence factor and ranking: ``significance`` (``bonferroni``, ours: ``t_alpha`` corrected
+for the node's comparisons; ``fixed``: the paper's fixed ``t_alpha``) and ``split_ranking``
+(``null_error``, ours; ``dissimilarity``: the paper's ``d``). The ``initial_model`` is the
+paper's initial description of the robot's capabilities.
 :class:`NodeSettings` holds the learner node's own settings (journal, publishing).
 
 Everything that needs a default reads it here: ``RegionMemory``'s keyword defaults, the learner
@@ -19,7 +22,7 @@ Traceback (most recent call last):
     ...
 ginko_learner.errors.InvalidParameterError: unknown learner parameter 'boundry' (= 'liberal'); \
 expected one of ['repartitioning', 'consistency', 'boundary', 'passive_interval', 'dead_band', \
-'initial_model']
+'significance', 't_alpha', 'split_ranking', 'initial_model']
 """
 from __future__ import annotations
 
@@ -31,13 +34,14 @@ from typing import Any, Mapping, Optional, Union
 import numpy as np
 
 from ginko_learner.errors import InvalidParameterError
-from ginko_learner.pls import BOUNDARIES
+from ginko_learner.pls import BOUNDARIES, RANKINGS
 
-__all__ = ['CONSISTENCIES', 'DEFAULTS', 'IGNORED', 'REPARTITIONINGS', 'LearnerParameters',
-           'NodeSettings']
+__all__ = ['CONSISTENCIES', 'DEFAULTS', 'IGNORED', 'REPARTITIONINGS', 'SIGNIFICANCES',
+           'LearnerParameters', 'NodeSettings']
 
 REPARTITIONINGS = ('complete', 'incremental')
 CONSISTENCIES = ('active', 'passive')
+SIGNIFICANCES = ('bonferroni', 'fixed')
 IGNORED = ('sensor_names', 'use_sim_time')
 """Keys a learner's parameters may carry that decide nothing here: the sensor names that
 /ginko/learner/parameters records beside the initial model, and ROS's own ``use_sim_time``."""
@@ -73,6 +77,14 @@ class LearnerParameters:
         integer=(1, 1_000_000)))
     dead_band: Union[float, tuple[float, ...]] = field(default=1e-6, metadata=_about(
         'largest change of a sensor that still reads as constant', floating=(0.0, 1e6)))
+    significance: str = field(default='bonferroni', metadata=_about(
+        'PLS confidence factor: bonferroni (ours: corrected for a node\'s comparisons at '
+        'alpha 0.05) or fixed (the paper: t_alpha as given)', choices=SIGNIFICANCES))
+    t_alpha: float = field(default=1.0, metadata=_about(
+        'the fixed PLS confidence factor (significance fixed)', floating=(0.0, 100.0)))
+    split_ranking: str = field(default='null_error', metadata=_about(
+        'how PLS ranks significant splits: null_error (ours) or dissimilarity (the paper\'s d)',
+        choices=RANKINGS))
     initial_model: Union[str, Mapping[str, Any]] = field(default='', metadata=_about(
         'YAML file of the deliberately inadequate initial model (empty: the shipped '
         'config/initial_model.yaml); offline also the model itself, as recorded'))
@@ -90,6 +102,10 @@ class LearnerParameters:
                 f'passive_interval must be an integer >= 1; got {interval!r}')
         object.__setattr__(self, 'passive_interval', int(interval))
         object.__setattr__(self, 'dead_band', _dead_band(self.dead_band))
+        t = self.t_alpha
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0.0 <= t <= 100.0:
+            raise InvalidParameterError(f't_alpha must be a number in [0, 100]; got {t!r}')
+        object.__setattr__(self, 't_alpha', float(t))
         if isinstance(self.initial_model, PathLike):
             object.__setattr__(self, 'initial_model', str(self.initial_model))
         if not isinstance(self.initial_model, (str, Mapping)):
@@ -122,7 +138,15 @@ class LearnerParameters:
         band = self.dead_band
         return {'repartitioning': self.repartitioning, 'consistency': self.consistency,
                 'boundary': self.boundary, 'passive_interval': self.passive_interval,
-                'dead_band': list(band) if isinstance(band, tuple) else band}
+                'dead_band': list(band) if isinstance(band, tuple) else band,
+                'significance': self.significance, 't_alpha': self.t_alpha,
+                'split_ranking': self.split_ranking}
+
+    def memory_options(self) -> dict[str, Any]:
+        """``RegionMemory``'s keywords for PLS: the fixed ``t_alpha`` (None: corrected) and the
+        ranking."""
+        return {'t_alpha': self.t_alpha if self.significance == 'fixed' else None,
+                'split_ranking': self.split_ranking}
 
 
 @dataclass(frozen=True)

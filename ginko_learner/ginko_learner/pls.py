@@ -39,7 +39,9 @@ confidence bound that is largest when the "pure" half holds a *few* members of t
 a half with none has the largest error of ``ln u`` (about 1). Ranked by it, a clean boundary is
 missed by several data gaps and leaves slivers too small to split again; the null errors depend
 only on the halves' sizes, so the ranking peaks at the class change. Significance keeps the own
-errors, which are conservative where the null ones are not (halves with zero counts).
+errors, which are conservative where the null ones are not (halves with zero counts). The
+paper ranks by ``d`` itself: ``split_ranking='dissimilarity'`` (the ``paper`` profile, with a
+fixed ``t_alpha``: ``docs/paper-profile.md``).
 
 Ties are broken deterministically (lowest dimension, then lowest cut), so the same data always
 give the same tree, whatever the order of the rows.
@@ -104,6 +106,10 @@ log may differ from the C library's (src/pls_native.c), far below any real margi
 
 BOUNDARIES = ('conservative', 'liberal')
 """The two boundary placements of the paper."""
+
+RANKINGS = ('null_error', 'dissimilarity')
+"""How significant trial splits are ranked: by the dissimilarity with the errors under the null
+hypothesis (ours, the default), or by the dissimilarity ``d`` itself (the paper)."""
 
 _NORMAL = NormalDist()
 
@@ -175,6 +181,13 @@ def check_boundary(boundary: str) -> str:
         raise InvalidParameterError(
             f'boundary must be one of {BOUNDARIES}; got {boundary!r}')
     return boundary
+
+
+def check_ranking(ranking: str) -> str:
+    """The split ranking's name, or InvalidParameterError naming the valid ones."""
+    if ranking not in RANKINGS:
+        raise InvalidParameterError(f'split_ranking must be one of {RANKINGS}; got {ranking!r}')
+    return ranking
 
 
 def check_t_alpha(t_alpha: Optional[float]) -> Optional[float]:
@@ -334,7 +347,7 @@ def _check_xy(X: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def fit_pls(X: np.ndarray, y: np.ndarray, *, positive_label: Optional[int] = None,
             boundary: str = 'conservative', alpha: float = 0.05,
             t_alpha: Optional[float] = None, min_samples_leaf: int = 1, max_depth: int = 32,
-            box: Optional[Box] = None) -> PLSTree:
+            box: Optional[Box] = None, split_ranking: str = 'null_error') -> PLSTree:
     """Partition the data's space into boxes of uniform class by GINKO's PLS.
 
     Args:
@@ -348,6 +361,9 @@ def fit_pls(X: np.ndarray, y: np.ndarray, *, positive_label: Optional[int] = Non
         min_samples_leaf: fewest examples either half of a split may have.
         max_depth: most splits on any root-to-leaf path (a safety bound).
         box: the region being partitioned (default: all space); leaf boxes lie inside it.
+        split_ranking: 'null_error' ranks significant trial splits by their null-error
+            dissimilarity (ours); 'dissimilarity' by ``d`` itself, as the paper does. The
+            compiled search knows only the first: the second runs the numpy search.
 
     Returns:
         The tree, its leaves listed in pre-order.
@@ -360,6 +376,7 @@ def fit_pls(X: np.ndarray, y: np.ndarray, *, positive_label: Optional[int] = Non
     points, labels = _check_xy(X, y)
     check_boundary(boundary)
     check_alpha(alpha)
+    by_d = check_ranking(split_ranking) == 'dissimilarity'
     t_fixed = check_t_alpha(t_alpha)
     msl = check_int(min_samples_leaf, 'min_samples_leaf', 1)
     max_depth = check_int(max_depth, 'max_depth', 0)
@@ -382,7 +399,7 @@ def fit_pls(X: np.ndarray, y: np.ndarray, *, positive_label: Optional[int] = Non
         pos_code = int(hit[0]) if hit.size else -1
     liberal = boundary == 'liberal'
     positive = None if positive_label is None else int(positive_label)
-    if _pls_native is not None:
+    if _pls_native is not None and not by_d:
         return _fit_compiled(points, codes, classes, box, boundary, positive, pos_code, t_fixed,
                              alpha, msl, max_depth)
 
@@ -404,7 +421,7 @@ def fit_pls(X: np.ndarray, y: np.ndarray, *, positive_label: Optional[int] = Non
             (left if is_left else right)[parent] = node
         split = None
         if depth < max_depth and orders.shape[1] >= 2 * msl:
-            split = _best_split(points, codes, orders, n_classes, t_fixed, alpha, msl)
+            split = _best_split(points, codes, orders, n_classes, t_fixed, alpha, msl, by_d)
         if split is None:
             idx = np.sort(orders[0])
             counts = np.bincount(codes[idx], minlength=n_classes)
@@ -505,11 +522,13 @@ def _place(a: float, b: float, left_positive: bool, right_positive: bool,
 
 
 def _best_split(points: np.ndarray, codes: np.ndarray, orders: np.ndarray, n_classes: int,
-                t_fixed: Optional[float], alpha: float, msl: int) -> Optional[tuple[int, int]]:
+                t_fixed: Optional[float], alpha: float, msl: int,
+                by_d: bool = False) -> Optional[tuple[int, int]]:
     """(dimension, cut position) of the best-ranked significant trial split, or None.
 
     Significant: the own-error dissimilarity (max over classes) is > 0; ranked by the
-    null-error dissimilarity (max over classes), which must be > 0 too (module docstring).
+    null-error dissimilarity (max over classes), which must be > 0 too (module docstring), or
+    with ``by_d`` by the own-error dissimilarity itself (the paper's ranking).
 
     Cut position ``i`` separates the first ``i + 1`` examples in the dimension's sorted order
     from the rest; only positions between distinct values (and leaving ``msl`` examples on each
@@ -569,7 +588,7 @@ def _best_split(points: np.ndarray, codes: np.ndarray, orders: np.ndarray, n_cla
             null = ratio - t * math.sqrt((1.0 - u0) / u0) * (inv_sqrt_l + inv_sqrt_r)
             own_max = own if own_max is None else np.maximum(own_max, own)
             null_max = null if null_max is None else np.maximum(null_max, null)
-        d_max = np.where(own_max > 0, null_max, -np.inf)
+        d_max = np.where(own_max > 0, own_max if by_d else null_max, -np.inf)
         i = int(np.argmax(d_max))
         if d_max[i] > best_d:
             best_d = float(d_max[i])

@@ -36,7 +36,8 @@ def memory_from_parameters(params: Mapping[str, Any] | LearnerParameters,
     return RegionMemory(
         initial.sensors, initial, repartitioning=params.repartitioning,
         consistency=params.consistency, boundary=params.boundary,
-        passive_interval=params.passive_interval, dead_band=params.dead_band)
+        passive_interval=params.passive_interval, dead_band=params.dead_band,
+        **params.memory_options())
 
 
 def check_relearn(request: Mapping[str, str], memory: RegionMemory) -> None:

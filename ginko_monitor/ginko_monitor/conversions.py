@@ -1,8 +1,8 @@
 """The only place where ginko_monitor's core types become ROS messages and back.
 
-Plans arrive as ``ActivePlan`` messages and patch plans as /ginko/plan answers; the monitors
-follow them as ``MonitoredPlan``s of ``MessageStep``s, which keep each step's message, so that a
-plan with a patch spliced in is sent on with the planner's steps unchanged.
+Plans arrive as ``ActivePlan`` messages (the executor's patched plans as their next
+revisions); the monitors follow them as ``MonitoredPlan``s of ``MessageStep``s, which keep each
+step's message.
 """
 from __future__ import annotations
 
@@ -12,11 +12,9 @@ from typing import Sequence
 from ginko_learner.box import Box
 from ginko_learner.conversions import box_from_msg
 from ginko_msgs.msg import ActivePlan, MonitorEvent
-from ginko_msgs.msg import Box as BoxMsg
 from ginko_msgs.msg import PlanStep as PlanStepMsg
-from ginko_msgs.srv import Plan as PlanSrv
 
-from ginko_monitor.monitors import MonitoredPlan, PatchRequest
+from ginko_monitor.monitors import MonitoredPlan
 
 
 @dataclass(frozen=True)
@@ -41,20 +39,6 @@ def steps_from_msgs(msgs: Sequence[PlanStepMsg]) -> MonitoredPlan:
 def plan_from_msg(msg: ActivePlan) -> tuple[MonitoredPlan, Box]:
     """The monitors' view of an ActivePlan message: its steps and its goal."""
     return steps_from_msgs(msg.steps), box_from_msg(msg.goal)
-
-
-def plan_to_msg(plan: MonitoredPlan, *, plan_id: int, revision: int,
-                goal: BoxMsg) -> ActivePlan:
-    """An active plan of ``plan``'s steps (their messages), from its first step."""
-    return ActivePlan(plan_id=plan_id, revision=revision, goal=goal, index=0, active=True,
-                      steps=[s.msg for s in plan.steps])
-
-
-def patch_request(pending: PatchRequest) -> PlanSrv.Request:
-    """The /ginko/plan request for a patch plan a reactive monitor waits for."""
-    return PlanSrv.Request(goal_lower=list(pending.target.lower),
-                           goal_upper=list(pending.target.upper),
-                           start=list(pending.configuration))
 
 
 def event_msg(kind: str, *, step: int, plan_index: int, action: str,

@@ -1,41 +1,33 @@
-"""monitor_node: GINKO's plan monitors on the live configuration stream.
+"""monitor_node: GINKO's plan monitors on the live configuration stream; it only reports.
 
 Follows the plan being executed (latched /ginko/active_plan) with the reactive monitor of the
 paper (``ginko_monitor.monitors.ReactiveMonitor``) on every configuration (/ginko/configuration):
 it reports when the goal is reached, when the next region is entered and when the current OQB is
-left prematurely; on a premature exit it asks /ginko/plan for the patch plan the monitor needs,
-from the current configuration to the next OQB of the original plan, splices it in and publishes
-the patched plan as the plan's next revision (/ginko/monitor/patch_plan), which it follows from
-then on. A request whose answer does not come within PATCH_TIMEOUT is asked again (a plan
-request changes nothing), at most PATCH_TRIES times, and a patch plan that cannot be had fails
-the plan with a 'plan_failed' event saying why (no planner, no answer, or the planner's
-reason). It also reports every datum the learner found misclassified
-(/ginko/learner/misclassified). Events go to /ginko/monitor/events
+left prematurely. The patch plan for a premature exit is the executor's: the navigation action
+runs the same pure monitors in-process (one round trip per step) and splices the patch in, and
+its patched plan arrives here as the plan's next revision on /ginko/active_plan, reported as a
+'patch_plan' event and followed from then on. This node plans nothing: a second patcher would
+race the executor's and ask the planner twice for one exit. It also reports every datum the
+learner found misclassified (/ginko/learner/misclassified). Events go to /ginko/monitor/events
 (ginko_msgs/msg/MonitorEvent), one message each; messages become the monitors' types and back
-in ``ginko_monitor.conversions`` only.
-
-The navigation action executes its plans with the same pure monitors in-process (one round
-trip per step); this node is the graph-level view of them, for users, tools and the bag.
+in ``ginko_monitor.conversions`` only. It is the graph-level view of the monitors, for users,
+tools and the bag.
 """
 from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
 
 import rclpy
 from ginko_msgs.msg import ActivePlan, Configuration, Experience, MonitorEvent
-from ginko_msgs.srv import Plan as PlanSrv
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 from ginko_learner.errors import GinkoError
-from ginko_monitor.conversions import (
-    event_msg, patch_request, plan_from_msg, plan_to_msg, steps_from_msgs)
+from ginko_monitor.conversions import event_msg, plan_from_msg
 from ginko_monitor.monitors import MonitorEvent as Event
-from ginko_monitor.monitors import MonitoredPlan, MonitorResult, ReactiveMonitor
+from ginko_monitor.monitors import MonitorResult, ReactiveMonitor
 from ginko_ros import qos
-from ginko_ros.calls import AskAgain
 from ginko_ros.cdr import CdrError, ConfigurationFields, decode_configuration
 from ginko_ros.streams import UndecodableLog, take_queued
 
@@ -43,22 +35,10 @@ BATCH_PERIOD = 0.002  # s the spin loop pauses between wake-ups while a plan is 
 #: ... and while none is: configurations are then only taken and dropped, and fewer, larger
 #: batches halved the monitor's CPU during a 20,000-step wander (2.3 -> 1.1 s).
 IDLE_BATCH_PERIOD = 0.010
-PATCH_TIMEOUT = 1.0  # s to wait for a patch plan before asking again (an answer can be lost)
-PATCH_TRIES = 3  # most requests for one patch plan
-
-
-@dataclass
-class _Asked:
-    """A patch plan asked of /ginko/plan for the monitor's pending patch, not answered yet."""
-
-    monitor: ReactiveMonitor  # the plan revision's monitor that waits for it
-    ask: AskAgain  # the /ginko/plan request, asked again when its answer is overdue
-    step: int
-    configuration: tuple[float, ...]
 
 
 class MonitorNode(Node):
-    """Thin ROS wrapper of ReactiveMonitor, whose patch plans it asks of /ginko/plan."""
+    """Thin ROS wrapper of ReactiveMonitor: it reports, the executor patches."""
 
     def __init__(self) -> None:
         super().__init__('ginko_monitor')
@@ -66,9 +46,6 @@ class MonitorNode(Node):
         self._plan_msg: ActivePlan | None = None  # its plan id, goal and revision
         self._events = self.create_publisher(MonitorEvent, 'ginko/monitor/events',
                                              qos.EVENTS)
-        self._patch_pub = self.create_publisher(ActivePlan, 'ginko/monitor/patch_plan',
-                                                qos.LATCHED)
-        self._plan_client = self.create_client(PlanSrv, 'ginko/plan')
         self.create_subscription(ActivePlan, 'ginko/active_plan', self._on_plan, qos.LATCHED)
         # Raw: while no plan is monitored (a wander) a configuration is taken and dropped
         # without being decoded at all; rclpy's conversion to a Python message was most of the
@@ -79,9 +56,7 @@ class MonitorNode(Node):
             raw=True)
         self.create_subscription(Experience, 'ginko/learner/misclassified',
                                  self._on_misclassified, qos.EVENTS)
-        self._asked: _Asked | None = None
         self._checked: tuple[int, int] | None = None  # (episode, step) last checked
-        self.create_timer(PATCH_TIMEOUT / 10, self._check_patch)
         self.counts = {e.value: 0 for e in Event}
         self.counts['misclassified'] = 0
 
@@ -104,12 +79,13 @@ class MonitorNode(Node):
             self._emit(result.event.value, step, configuration, result.message, action)
 
     def _on_plan(self, msg: ActivePlan) -> None:
-        self._asked = None  # a patch for an earlier revision is no use now
+        previous = self._plan_msg
         if not msg.active or not msg.steps:
             self._monitor = None
             return
         try:
             plan, goal = plan_from_msg(msg)
+            # Deferred: a premature exit waits for the executor's patched revision.
             self._monitor = ReactiveMonitor(plan, goal, defer_patches=True)
         except GinkoError as err:
             self.get_logger().warning(f'ignoring a malformed active plan: {err}')
@@ -117,6 +93,10 @@ class MonitorNode(Node):
             return
         self._plan_msg = msg
         self._checked = None
+        if previous is not None and previous.plan_id == msg.plan_id and \
+                msg.revision > previous.revision:
+            self._emit('patch_plan', 0, (), f'the executor patched plan {msg.plan_id}: revision '
+                       f'{msg.revision}, {len(msg.steps)} steps')
 
     def _on_configuration_batch(self, data: bytes) -> None:
         """This configuration and every one queued behind it (ginko_ros.streams)."""
@@ -144,81 +124,6 @@ class MonitorNode(Node):
             self.get_logger().warning(f'configuration not monitored: {err}', once=True)
             return
         self._report(result, msg.step, msg.values, action)
-        if result.event is Event.PREMATURE_EXIT:  # the reactive monitor asks for a patch
-            self._request_patch(monitor, msg.step)
-
-    def _request_patch(self, monitor: ReactiveMonitor, step: int) -> None:
-        """The patch plan the monitor waits for: from where the OQB was left to its target."""
-        pending = monitor.pending_patch
-        if not self._plan_client.service_is_ready():
-            self._report(monitor.no_patch(f'{self._plan_client.srv_name} is not available'),
-                         step, pending.configuration)
-            return
-        ask = AskAgain(self._plan_client, patch_request(pending), retry_every=PATCH_TIMEOUT,
-                       tries=PATCH_TRIES)
-        self._asked = _Asked(monitor, ask, step, pending.configuration)
-        self._listen(self._asked, ask.send())
-
-    def _listen(self, asked: _Asked, future) -> None:
-        future.add_done_callback(lambda done: self._on_patch(asked, done))
-
-    def _check_patch(self) -> None:
-        """Ask again for a patch plan whose answer is overdue; give up after PATCH_TRIES."""
-        asked = self._asked
-        if asked is None or asked.ask.future.done() or not asked.ask.overdue():
-            return
-        if asked.ask.again():
-            self._listen(asked, asked.ask.future)
-            return
-        self._asked = None
-        self._answered(asked, None, f'{self._plan_client.srv_name} did not answer '
-                                    f'{asked.ask.tries} requests in {PATCH_TIMEOUT:g} s each')
-
-    def _on_patch(self, asked: _Asked, future) -> None:
-        if asked is not self._asked:
-            return  # superseded by a newer plan revision, or given up
-        self._asked = None
-        response = future.result()
-        if response is None or not response.success:
-            self._answered(asked, None, response.message if response is not None else
-                           'no answer')
-            return
-        try:
-            patch = steps_from_msgs(response.steps)
-        except GinkoError as err:
-            self._answered(asked, None, f'the planner\'s patch plan is malformed: {err}')
-            return
-        self._answered(asked, patch, '')
-
-    def _answered(self, asked: _Asked, patch: MonitoredPlan | None, why: str) -> None:
-        """The monitor's patch plan (spliced in, the patched plan published), or why there is
-        none (the plan fails)."""
-        monitor = asked.monitor
-        if monitor is not self._monitor or monitor.finished:
-            return  # the plan ended meanwhile
-        if patch is not None:
-            try:
-                result = monitor.patch(patch)
-            except GinkoError as err:  # it does not end in the region asked for
-                why = f'the planner\'s patch plan is unusable: {err}'
-            else:
-                self._publish_patched(asked, len(patch.steps), result)
-                return
-        self._report(monitor.no_patch(why), asked.step, asked.configuration)
-
-    def _publish_patched(self, asked: _Asked, patch_steps: int, result: MonitorResult) -> None:
-        """The plan with the patch spliced in, as the next revision of the plan it patches."""
-        base = self._plan_msg
-        msg = plan_to_msg(asked.monitor.plan, plan_id=base.plan_id, revision=base.revision + 1,
-                          goal=base.goal)
-        msg.header.stamp = self.get_clock().now().to_msg()
-        self._patch_pub.publish(msg)
-        self._plan_msg = msg  # the monitor follows the patched plan now
-        self._emit('patch_plan', asked.step, asked.configuration,
-                   f'patch plan of {patch_steps} steps to the next OQB'
-                   + (f' (asked {asked.ask.tries} times)' if asked.ask.tries > 1 else ''))
-        if result.event is not Event.PATCH_PLAN:  # an empty patched plan is checked at once
-            self._report(result, asked.step, asked.configuration)
 
     def _on_misclassified(self, msg: Experience) -> None:
         self._emit('misclassified', msg.after.step, msg.before.values,

@@ -61,9 +61,10 @@ WorldStep = Callable[[str], Sequence[float]]
 """Executes one action step in the world and returns the new configuration."""
 
 PlanListener = Callable[[Plan, Box], None]
-"""Told of every plan the loop makes, first plans and patches, with the region it leads into
-(the goal, or for a patch the next OQB of the plan it patches): the planner node latches it on
-/ginko/active_plan."""
+"""Told of every plan the loop executes, with the goal it leads into: each new plan, and after a
+patch the plan with the patch spliced in (the reactive monitor's, ``Plan.with_patch``): the
+planner node latches it on /ginko/active_plan, a patched plan as the next revision, which the
+monitor node follows."""
 
 
 class Phase(str, Enum):
@@ -176,6 +177,11 @@ class Navigator:
         max_hold: longest hold of a wander action (for the default wanderer).
         probe_share: share of exploration holds spent probing actions that the model says move
             toward the goal (0 is the paper's pure random wander).
+        novelty: the default wanderer's bias toward actions not chosen lately (ours; 0 picks
+            uniformly, as the paper's random wander).
+        follow_obstacles: after a plan step stalls, slide along what blocked it trying the
+            action (ours; False replans at once). ``ginko_planner.parameters`` holds these
+            choices' defaults for the node and the lab.
         stall_limit: steps without change that fail a plan step (and end a probe).
         max_patches: most patch plans for one plan before it counts as failed (a patch that
             keeps missing its target is a sign of a wrong model: re-plan, or explore).
@@ -203,7 +209,8 @@ class Navigator:
                  limits: NavigationLimits | None = None, cost: Cost = 'steps',
                  oqb: OqbMode = 'sweep', max_depth: int = DEFAULT_MAX_DEPTH, seed: int = 0,
                  wanderer: Wanderer | None = None, max_hold: int = 15,
-                 probe_share: float = 0.5, stall_limit: int = 3, max_patches: int = 4,
+                 probe_share: float = 0.5, novelty: float = 1.0,
+                 follow_obstacles: bool = True, stall_limit: int = 3, max_patches: int = 4,
                  dead_band: float = 1e-9,
                  ask_assistance: Callable[[AssistanceRequest], Sequence[str] | None]
                  | None = None,
@@ -235,6 +242,10 @@ class Navigator:
         self._wanderer = wanderer
         self._max_hold = max_hold
         self._probe_share = probe_share
+        if not novelty >= 0.0:
+            raise InvalidParameterError(f'novelty must be >= 0, got {novelty!r}')
+        self._novelty = float(novelty)
+        self._follow_obstacles = bool(follow_obstacles)
         self._stall_limit = stall_limit
         self._max_patches = max_patches
         self._dead_band = dead_band
@@ -303,7 +314,7 @@ class Navigator:
                     return self._result(True, f'goal reached after {self._steps} steps')
                 last_reason = message
                 failures += 1
-                if blocked is not None:
+                if blocked is not None and self._follow_obstacles:
                     # learn the extent of what blocked the action, not just one point of it
                     self._phase = Phase.EXPLORING
                     self._follow(blocked, self.limits.max_explore_steps)
@@ -331,6 +342,13 @@ class Navigator:
         return pm
 
     def _plan(self, start: Sequence[float], target: Box) -> Plan:
+        """A plan told to ``on_plan`` (see :meth:`_patch_plan`)."""
+        found = self._patch_plan(start, target)
+        if self._on_plan is not None:
+            self._on_plan(found, target)
+        return found
+
+    def _patch_plan(self, start: Sequence[float], target: Box) -> Plan:
         """A plan (or patch) on the model; with ``optimistic``, when it has none, on its
         optimistic reading (counted in ``NavigationResult.optimistic_plans``)."""
         pm = self._planning_model()
@@ -339,8 +357,6 @@ class Navigator:
                      margin=self.optimistic_margin, clearance=self.clearance)
         if found.optimistic:
             self._optimistic_plans += 1
-        if self._on_plan is not None:
-            self._on_plan(found, target)
         return found
 
     def _nominal(self, pm: PlanningModel) -> Mapping[str, Behaviour] | None:
@@ -355,7 +371,7 @@ class Navigator:
     def _execute(self, current: Plan) -> tuple[bool, str, str | None]:
         """Run one plan under a ReactiveMonitor: (success, message, action found blocked)."""
         budget = self.limits.max_replans - (len(self._plans) - 1) - self._patches
-        monitor = ReactiveMonitor(current, self._goal, self._plan,
+        monitor = ReactiveMonitor(current, self._goal, self._patch_plan,
                                   stall_limit=self._stall_limit, dead_band=self._dead_band,
                                   max_patches=max(0, min(budget, self._max_patches)))
         result = monitor.begin(self._config)
@@ -368,6 +384,8 @@ class Navigator:
             result = monitor.update(before, self._config)
             if result.event is MonitorEvent.PATCH_PLAN:
                 self._patches += 1
+                if self._on_plan is not None:
+                    self._on_plan(monitor.plan, self._goal)  # type: ignore[arg-type]
         if monitor.succeeded:
             return True, result.message, None
         if result.cause is FailureCause.PATCH_LIMIT and monitor.patch_plans >= budget:
@@ -408,7 +426,7 @@ class Navigator:
         self._phase = Phase.EXPLORING
         if self._wanderer is None:
             self._wanderer = Wanderer(actions, seed=self._rng, max_hold=self._max_hold,
-                                      novelty=1.0)
+                                      novelty=self._novelty)
         used = 0
         budget = self.limits.max_explore_steps
         while used < budget and not self._goal.contains(self._config):

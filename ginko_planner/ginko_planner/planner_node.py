@@ -16,6 +16,7 @@ import itertools
 import sys
 import threading
 import time
+from dataclasses import fields
 
 import rclpy
 from ginko_msgs.action import NavigateToRegion
@@ -39,6 +40,7 @@ from ginko_planner.errors import LinkError, NavigationAborted, NoPlanError
 from ginko_planner.extremes import goal_note, start_note
 from ginko_planner.lockstep import LockstepLink
 from ginko_planner.navigation import NavigationLimits, Navigator
+from ginko_planner.parameters import NavigationParameters
 from ginko_planner.oqb import (COMPILED_SEARCH, COSTS, ROBUST_CLEARANCE_STEPS, PlanningModel,
                                goal_box, nominal_behaviours, plan, step_length)
 from ginko_ros import qos
@@ -70,10 +72,16 @@ class PlannerNode(Node):
         self.declare_parameter('cost', 'steps', ParameterDescriptor(
             description='steps (fewest plan steps; ours, the paper names no cost) or '
                         'expected_steps (fewest action steps, from the regions\' mean change)'))
-        self.declare_parameter('optimistic', True, ParameterDescriptor(
-            description='when the model has no plan, plan where it has no evidence with the '
-                        'actions\' nominal behaviours (ours); false: plan on the model only, as '
-                        'the paper does'))
+        for f in fields(NavigationParameters):  # their defaults and descriptions: written once
+            about = f.metadata
+            descriptor = ParameterDescriptor(description=about['description'])
+            if about['floating_point_range'] is not None:
+                lo, hi = about['floating_point_range']
+                descriptor.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi)]
+            if about['integer_range'] is not None:
+                lo, hi = about['integer_range']
+                descriptor.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+            self.declare_parameter(f.name, f.default, descriptor)
         self.declare_parameter('max_steps', 4000, ParameterDescriptor(
             description='most action steps of one navigation when the goal says 0',
             integer_range=[IntegerRange(from_value=1, to_value=100_000_000, step=1)]))
@@ -99,6 +107,8 @@ class PlannerNode(Node):
         cost = self.get_parameter('cost').value
         if cost not in COSTS:
             raise GinkoError(f'parameter cost must be one of {COSTS}, got {cost!r}')
+        self.navigation = NavigationParameters.from_mapping(
+            {f.name: self.get_parameter(f.name).value for f in fields(NavigationParameters)})
         self._model_msg: ModelMsg | None = None
         self._planning_model: PlanningModel | None = None
         self._plan_readings: tuple[PlanningModel, dict, float] | None = None
@@ -186,7 +196,7 @@ class PlannerNode(Node):
         # Optimistic: where the model has no evidence its exceptions are not trusted and the
         # actions' nominal behaviours hold (the plan's message then begins 'optimistic:');
         # clearance: plans pass obstructions with a few steps of room (see ginko_planner.oqb).
-        optimistic = self.get_parameter('optimistic').value
+        optimistic = self.navigation.optimistic
         # The nominal behaviours and the step length are read off the model once per
         # PlanningModel: what plan() computes from them when given None, which took ~3 ms of
         # every request on a 500-region model (bench/plan_latency.py).
@@ -201,7 +211,8 @@ class PlannerNode(Node):
                           max_depth=request.max_depth or self.get_parameter('max_depth').value,
                           max_nodes=self.get_parameter('max_nodes').value,
                           cost=request.cost or self.get_parameter('cost').value,
-                          optimistic=optimistic, nominal=nominal, margin=margin,
+                          oqb=self.navigation.oqb, optimistic=optimistic, nominal=nominal,
+                          margin=margin,
                           clearance=ROBUST_CLEARANCE_STEPS * margin if optimistic else 0.0)
         except NoPlanError as err:
             if not unseen:
@@ -397,7 +408,7 @@ class PlannerNode(Node):
         learner = _RemoteLearner(self)
         navigator = Navigator(
             self.world_step, learner, limits=limits, cost=p('cost').value,
-            optimistic=p('optimistic').value,
+            **self.navigation.navigator_options(),
             max_depth=p('max_depth').value, seed=p('seed').value + self._plan_id,
             ask_assistance=self._ask_assistance if request.ask_for_assistance else None,
             feedback=on_feedback, cancelled=lambda: goal_handle.is_cancel_requested,

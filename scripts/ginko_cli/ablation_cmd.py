@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from ginko_cli import CommandError
+from ginko_cli.graph import add_profile_argument
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -38,6 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='give job slot i ROS domain BASE+i (default: any free domain)')
     parser.add_argument('--out', type=Path, default=None,
                         help='folder of the cells and tables (default runs/ablation-<time>)')
+    add_profile_argument(parser, 'every cell\'s params file (its strategy wins)')
     parser.add_argument('--run-cell', type=Path, default=None, help=argparse.SUPPRESS)
 
 
@@ -59,7 +61,8 @@ def run(args: argparse.Namespace) -> int:
             out=out, steps=args.steps, seeds=args.seeds, first_seed=args.first_seed,
             jobs=args.jobs, worlds=tuple(args.worlds.split(',')),
             cells=tuple(args.cells.split(',')), tasks=args.tasks, cost=not args.no_cost,
-            noisy_dead_band=args.noisy_dead_band, domain_base=args.domain_base)
+            noisy_dead_band=args.noisy_dead_band, domain_base=args.domain_base,
+            profile=args.profile or 'default')
         results, paths = run_ablation(ablation, say=_say)
     except LabError as err:
         raise CommandError(str(err)) from err

@@ -42,8 +42,10 @@ def add_graph_arguments(parser) -> None:
     parser.add_argument('--robot', type=Path, default=None, metavar='FILE',
                         help='GINKO on a ROS robot: its robot file (ginko_adapter/README.md); '
                              'starts ginko_adapter instead of the simulator, never resets')
+    add_profile_argument(parser, 'the params file of every node')
     parser.add_argument('--params', type=Path, default=None,
-                        help='params YAML for every node (ROS 2 params-file format)')
+                        help='params YAML for every node (ROS 2 params-file format); instead '
+                             'of --profile')
     parser.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                         help='override one parameter, e.g. ginko_learner.boundary=liberal')
     parser.add_argument('--no-record', action='store_true', help='do not record a bag')
@@ -59,6 +61,27 @@ def add_graph_arguments(parser) -> None:
                              'nodes on the rest (faster lock-step on few cores); auto: lockstep '
                              'on machines with 2-3 cores; off: the OS decides (use it for '
                              'several graphs at once). Default: auto')
+
+
+def add_profile_argument(parser, what: str) -> None:
+    """``--profile NAME``: a shipped profile (ginko_lab.profiles; docs/paper-profile.md)."""
+    parser.add_argument('--profile', choices=('default', 'paper'), default=None,
+                        help=f'a shipped profile as {what}: default (GINKO with our additions) '
+                             'or paper (the paper\'s system as written; docs/paper-profile.md)')
+
+
+def profile_params(args) -> Path | None:
+    """The params file ``--profile``/``--params`` name (None: the default profile's)."""
+    if args.profile is None:
+        return args.params
+    if args.params is not None:
+        raise CommandError('give --profile or --params, not both')
+    from ginko_lab.errors import LabError
+    from ginko_lab.profiles import profile_file
+    try:
+        return profile_file(args.profile)
+    except LabError as err:
+        raise CommandError(str(err)) from err
 
 
 def run_folder(out: Path | None) -> Path:
@@ -112,10 +135,11 @@ def make_session(args, *, user_domain: bool = False):
     resume = getattr(args, 'resume', None)
     if resume is not None and args.robot is None:
         raise CommandError('--resume needs --robot FILE: the robot file of the run resumed')
+    params = profile_params(args)
     try:
         return GinkoSession(out=run_folder(args.out), domain=domain, domain_source=source,
                             world=args.world,
-                            params=args.params, record=not args.no_record,
+                            params=params, record=not args.no_record,
                             localhost_only=not args.all_interfaces,
                             overrides=parse_overrides(args.set),
                             cpu_affinity=args.cpu_affinity, robot=args.robot, resume=resume,

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from ginko_cli import CommandError
+from ginko_cli.graph import add_profile_argument
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -37,6 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='learner parameters for a bag that records none: JSON as '
                         '/ginko/learner/parameters carries them, or a ROS params YAML')
     parser.add_argument('--no-pictures', action='store_true', help='skip the PNG pictures')
+    add_profile_argument(parser, 'the learning (its PLS and strategy; the options above win)')
 
 
 def run(args: argparse.Namespace) -> int:
@@ -57,7 +59,7 @@ def run(args: argparse.Namespace) -> int:
             args.bag, out=args.out, repartitioning=args.repartitioning,
             consistency=args.consistency, boundary=args.boundary,
             passive_interval=args.passive_interval, salvage=args.salvage, params=args.params,
-            pictures=not args.no_pictures, progress=progress)
+            pictures=not args.no_pictures, progress=progress, profile=args.profile)
     except (BagError, LabError) as err:
         raise CommandError(str(err)) from err
     finally:

@@ -11,6 +11,7 @@ import argparse
 from pathlib import Path
 
 from ginko_cli import CommandError
+from ginko_cli.graph import add_profile_argument
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -21,6 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              'run folder; for several runs their common parent)')
     parser.add_argument('--no-plans', action='store_true',
                         help='skip the offline plan checks (faster)')
+    add_profile_argument(parser, 'the runs\' learning and planning (default: each run\'s '
+                         'own)')
 
 
 def write_report(runs: list[Path], out: Path | None = None, **kwargs) -> Path:
@@ -40,6 +43,6 @@ def write_report(runs: list[Path], out: Path | None = None, **kwargs) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    path = write_report(args.runs, args.out, plans=not args.no_plans)
+    path = write_report(args.runs, args.out, plans=not args.no_plans, profile=args.profile)
     print(f'wrote {path}')
     return 0

@@ -50,7 +50,10 @@ def test_from_mapping_names_an_unknown_key_and_its_value():
     ('passive_interval', True, 'passive_interval .* got True'),
     ('dead_band', -1.0, 'dead_band .* got -1.0'),
     ('dead_band', [0.1, float('nan')], r'dead_band .* got \[0.1, nan\]'),
-    ('initial_model', 3, 'initial_model must be a path or a model; got 3')])
+    ('initial_model', 3, 'initial_model must be a path or a model; got 3'),
+    ('significance', 'holm', "significance must be one of .*'holm'"),
+    ('split_ranking', 'gini', "split_ranking must be one of .*'gini'"),
+    ('t_alpha', -1.0, r't_alpha must be a number in \[0, 100\]; got -1.0')])
 def test_a_bad_value_is_refused_naming_the_parameter_and_the_value(key, value, needle):
     with pytest.raises(InvalidParameterError, match=needle):
         LearnerParameters.from_mapping({key: value})
@@ -61,7 +64,20 @@ def test_values_are_normalised_as_a_params_file_and_a_recording_give_them():
     assert p.passive_interval == 40 and p.dead_band == (1e-6, 0.1)
     assert p.strategy() == {'repartitioning': 'incremental', 'consistency': 'active',
                             'boundary': 'conservative', 'passive_interval': 40,
-                            'dead_band': [1e-6, 0.1]}
+                            'dead_band': [1e-6, 0.1], 'significance': 'bonferroni',
+                            't_alpha': 1.0, 'split_ranking': 'null_error'}
+
+
+def test_the_paper_profile_gives_the_memory_a_fixed_t_alpha_and_the_papers_ranking():
+    data = yaml.safe_load((REPO / 'ginko_commander' / 'params' / 'paper.yaml').read_text())
+    paper = LearnerParameters.from_mapping(data['ginko_learner']['ros__parameters'])
+    assert paper.memory_options() == {'t_alpha': 1.0, 'split_ranking': 'dissimilarity'}
+    assert DEFAULTS.memory_options() == {'t_alpha': None, 'split_ranking': 'null_error'}
+    from ginko_learner.initial_model import initial_model_from_dict
+    from ginko_learner.replay import memory_from_parameters
+    model = initial_model_from_dict({'sensors': ['x'], 'actions': {'right': {'x': 1}}})
+    memory = memory_from_parameters(paper, model)
+    assert (memory._t_alpha, memory._split_ranking) == (1.0, 'dissimilarity')
 
 
 @pytest.mark.ros

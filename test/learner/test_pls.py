@@ -192,6 +192,35 @@ def test_uncorrected_confidence_factor_splits_noise_where_the_corrected_one_does
     assert uncorrected >= 3
 
 
+def _noisy_boundary() -> tuple[np.ndarray, np.ndarray]:
+    """80 points, class 1 from x = 40 on, four labels flipped: several trial splits."""
+    x = np.arange(80.0)
+    y = (x >= 40).astype(np.int64)
+    y[[22, 32, 67, 75]] ^= 1
+    return x.reshape(-1, 1), y
+
+
+def test_the_papers_ranking_erects_the_trial_split_of_largest_dissimilarity():
+    X, y = _noisy_boundary()
+    own = [dissimilarity(np.bincount(y[:i + 1], minlength=2), np.bincount(y[i + 1:], minlength=2),
+                         1.0) for i in range(79)]
+    paper = fit_pls(X, y, t_alpha=1.0, split_ranking='dissimilarity', max_depth=1)
+    ours = fit_pls(X, y, t_alpha=1.0, max_depth=1)
+    assert int(np.argmax(own)) == 39
+    assert float(paper.threshold[0]) == 39.5  # the largest d, as the paper ranks
+    assert float(ours.threshold[0]) == 21.5  # the null-error ranking chooses otherwise
+
+
+def test_one_blocked_datum_is_split_off_with_a_fixed_t_but_not_with_the_corrected_one():
+    # The paper's first partition: 40 moves, then one that did not move, at the largest x.
+    X = np.arange(41.0).reshape(-1, 1)
+    y = (X[:, 0] == 40).astype(np.int64)
+    paper = fit_pls(X, y, positive_label=0, t_alpha=1.0, split_ranking='dissimilarity')
+    assert paper.n_leaves == 2 and float(paper.threshold[0]) == 39.0  # conservative
+    assert round(dissimilarity([40, 0], [0, 1], 1.0), 3) == 1.613
+    assert fit_pls(X, y, positive_label=0).n_leaves == 1  # t = 2.24 for 2 comparisons
+
+
 @pytest.mark.parametrize('dim', range(8))
 def test_single_clean_boundary_in_one_of_eight_dimensions_is_found_within_one_data_gap(dim):
     rng = np.random.default_rng(100 + dim)
@@ -287,6 +316,7 @@ def test_non_integer_labels_and_bad_shapes_raise_invalid_data():
     {'boundary': 'optimistic'}, {'alpha': 0.0}, {'alpha': 1.5}, {'t_alpha': -1.0},
     {'t_alpha': math.nan}, {'min_samples_leaf': 0}, {'min_samples_leaf': 1.5},
     {'max_depth': -1}, {'max_depth': True}, {'positive_label': 'move_right'},
+    {'split_ranking': 'null'},
 ])
 def test_bad_parameters_raise_invalid_parameter(kwargs):
     with pytest.raises(InvalidParameterError):

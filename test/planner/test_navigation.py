@@ -166,3 +166,38 @@ def test_navigation_rejects_bad_inputs(default_world, tree_learner):
         Navigator(world.step, tree_learner(), cost='fast')
     with pytest.raises(InvalidParameterError):
         Navigator(world.step, tree_learner(), probe_share=2.0)
+
+
+def test_every_plan_told_leads_into_the_goal_a_patched_one_as_spliced(default_world):
+    """on_plan hears the plan executed: after a patch the plan with the patch spliced in (the
+    planner node latches it as the next revision, which the monitor node follows)."""
+    memory = pytest.importorskip('ginko_learner.memory')
+    from ginko_planner.parameters import NavigationParameters
+    told = []
+    world = default_world((1.0, 1.0))
+    learner = memory.RegionMemory(['x', 'y'], NOMINAL, t_alpha=1.0,
+                                  split_ranking='dissimilarity')
+    options = NavigationParameters(oqb='paper', optimistic=False, probe_share=0.0,
+                                   novelty=0.0, follow_obstacles=False,
+                                   max_hold=10).navigator_options()
+    navigator = Navigator(world.step, learner, seed=2, limits=NavigationLimits(max_steps=400),
+                          on_plan=lambda p, target: told.append((p, target)), **options)
+    result = navigator.navigate(world.config, FAR)
+    assert result.patch_plans >= 1
+    assert len(told) == len(result.plans) + result.patch_plans
+    assert all(target == FAR for _, target in told)
+    assert all(p.steps[-1].next_region == FAR for p, _ in told if p.steps)
+
+
+def test_without_obstacle_following_a_stalled_step_is_replanned_at_once(default_world,
+                                                                        tree_learner):
+    def exploring_before_the_second_plan(**options) -> int:
+        world, phases, marks = default_world((1.0, 1.0)), [], []
+        navigate(world.step, tree_learner(), world.config, FAR, seed=0,
+                 feedback=lambda fb: phases.append(fb.phase),
+                 on_plan=lambda p, target: marks.append(len(phases)), **options)
+        assert len(marks) >= 2
+        return sum(ph is Phase.EXPLORING for ph in phases[marks[0]:marks[1]])
+
+    assert exploring_before_the_second_plan() > 0  # slid along the obstacle first
+    assert exploring_before_the_second_plan(follow_obstacles=False) == 0

@@ -40,7 +40,7 @@ class _Persistence:
                 'boundary': self._boundary, 'passive_interval': self._passive_interval,
                 'dead_band': band, 't_alpha': self._t_alpha,
                 'min_samples_leaf': self._min_samples_leaf, 'max_depth': self._max_depth,
-                'alpha': self._alpha}
+                'alpha': self._alpha, 'split_ranking': self._split_ranking}
 
     def _meta(self) -> dict[str, Any]:
         actions = []
@@ -122,7 +122,8 @@ class _Persistence:
                      consistency=p['consistency'], boundary=p['boundary'],
                      passive_interval=p['passive_interval'], dead_band=p['dead_band'],
                      t_alpha=p['t_alpha'], min_samples_leaf=p['min_samples_leaf'],
-                     max_depth=p['max_depth'], alpha=p['alpha'])
+                     max_depth=p['max_depth'], alpha=p['alpha'],
+                     split_ranking=p.get('split_ranking', 'null_error'))  # older files: ours
         dim = memory._dim
         counters = d['counters']
         for key in ('experiences', 'misclassifications', 'repartitions', 'version',

@@ -47,8 +47,8 @@ from ginko_learner.memory.inputs import _check_choice, _fast_point, _nominal_beh
 from ginko_learner.memory.persistence import _Persistence
 from ginko_learner.memory.state import _Action, _Region
 from ginko_learner.parameters import CONSISTENCIES, DEFAULTS, REPARTITIONINGS
-from ginko_learner.pls import (check_alpha, check_boundary, check_int, check_t_alpha, fit_pls,
-                               PLSTree)
+from ginko_learner.pls import (check_alpha, check_boundary, check_int, check_ranking,
+                               check_t_alpha, fit_pls, PLSTree)
 from ginko_learner.regions import Behaviour, CharacteristicRegion
 
 
@@ -84,6 +84,8 @@ class RegionMemory(_Persistence):
         min_samples_leaf: fewest data on either side of a PLS split.
         max_depth: most splits on any path of an action's region tree.
         alpha: family-wise false split rate per node for the corrected ``t_alpha``.
+        split_ranking: how PLS ranks significant trial splits: 'null_error' (ours) or
+            'dissimilarity' (the paper's ``d``).
     """
 
     def __init__(self, sensor_names: Sequence[str],
@@ -92,7 +94,8 @@ class RegionMemory(_Persistence):
                  consistency: str = DEFAULTS.consistency, boundary: str = DEFAULTS.boundary,
                  passive_interval: int = DEFAULTS.passive_interval,
                  dead_band: DeadBand = DEFAULTS.dead_band, t_alpha: Optional[float] = None,
-                 min_samples_leaf: int = 1, max_depth: int = 32, alpha: float = 0.05) -> None:
+                 min_samples_leaf: int = 1, max_depth: int = 32, alpha: float = 0.05,
+                 split_ranking: str = DEFAULTS.split_ranking) -> None:
         names = tuple(sensor_names) if not isinstance(sensor_names, str) else (sensor_names,)
         if not names or not all(isinstance(s, str) and s for s in names):
             raise InvalidParameterError(
@@ -110,6 +113,7 @@ class RegionMemory(_Persistence):
         self._min_samples_leaf = check_int(min_samples_leaf, 'min_samples_leaf', 1)
         self._max_depth = check_int(max_depth, 'max_depth', 0)
         self._alpha = check_alpha(alpha)
+        self._split_ranking = check_ranking(split_ranking)
         nominal = _nominal_behaviours(initial_model, names)
         self.experiences = 0
         self.misclassifications = 0
@@ -506,7 +510,8 @@ class RegionMemory(_Persistence):
         return fit_pls(state.configs[rows], state.labels[rows], positive_label=0,
                        boundary=placement, alpha=self._alpha, t_alpha=self._t_alpha,
                        min_samples_leaf=self._min_samples_leaf,
-                       max_depth=max(self._max_depth - depth, 0), box=box)
+                       max_depth=max(self._max_depth - depth, 0), box=box,
+                       split_ranking=self._split_ranking)
 
     def _repartition_action(self, state: _Action, strategy: str, placement: str,
                             all_regions: bool) -> int:
