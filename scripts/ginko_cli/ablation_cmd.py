@@ -4,6 +4,8 @@ Boundary placement x repartitioning x consistency checking, ``--seeds`` seeds ea
 ``--worlds``, every cell on a real graph of its own (``--jobs`` at once), then the planner's
 ``cost=expected_steps`` against ``cost=steps``. Writes ``ablation.md``, ``ablation.csv``,
 ``ablation_runs.csv`` and ``cost.csv`` into ``--out``. The library is ``ginko_lab.ablation``.
+``--ladder``: instead, offline, the paper profile and each addition of ours alone, then all, and
+the hybrid (``ginko_lab.ladder``: ``ladder.md``, ``ladder.csv``).
 """
 from __future__ import annotations
 
@@ -22,8 +24,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--seeds', type=int, default=3, help='seeds per cell')
     parser.add_argument('--first-seed', type=int, default=0)
     parser.add_argument('--jobs', type=int, default=2, help='cells run at once')
-    parser.add_argument('--worlds', default='default,noisy',
-                        help='comma-separated world names or paths')
+    parser.add_argument('--worlds', default=None,
+                        help='comma-separated world names or paths (default: default,noisy; '
+                             'with --ladder every shipped world)')
+    parser.add_argument('--ladder', action='store_true',
+                        help='the ladder instead (offline): the paper profile, each of our '
+                             'additions alone, all, and the hybrid (docs/paper-profile.md)')
+    parser.add_argument('--rungs', default=None,
+                        help='with --ladder: comma-separated rungs (default: all)')
     parser.add_argument('--cells', default='*',
                         help="comma-separated patterns of cell names "
                              "BOUNDARY-REPARTITIONING-CONSISTENCY, e.g. "
@@ -56,6 +64,9 @@ def run(args: argparse.Namespace) -> int:
         return 0 if run_cell(spec, spec.get('domain')).get('ok') else 1
     from ginko_cli.bootstrap import ROOT
     out = (args.out or ROOT / 'runs' / time.strftime('ablation-%Y%m%d-%H%M%S')).resolve()
+    if args.ladder:
+        return _ladder(args, out)
+    args.worlds = args.worlds or 'default,noisy'
     try:
         ablation = Ablation(
             out=out, steps=args.steps, seeds=args.seeds, first_seed=args.first_seed,
@@ -72,3 +83,22 @@ def run(args: argparse.Namespace) -> int:
     for r in failed:
         _say(f'cell {r["spec"]["out"]} failed: {r.get("error", "unknown error")}')
     return 0 if not failed else 1
+
+
+def _ladder(args: argparse.Namespace, out: Path) -> int:
+    from ginko_lab.errors import LabError
+    from ginko_lab.ladder import RUNGS, WORLDS, run_ladder
+
+    worlds = tuple(w for w in (args.worlds.split(',') if args.worlds else WORLDS) if w)
+    rungs = tuple(r for r in (args.rungs.split(',') if args.rungs else RUNGS) if r)
+    if args.steps < 1 or args.seeds < 1:
+        raise CommandError('--steps and --seeds must be >= 1')
+    try:
+        results, paths = run_ladder(out, worlds=worlds, steps=args.steps, rungs=rungs,
+                                    seeds=range(args.first_seed, args.first_seed + args.seeds),
+                                    say=_say)
+    except LabError as err:
+        raise CommandError(str(err)) from err
+    for p in paths:
+        _say(f'wrote {p}')
+    return 0 if all(r.get('ok') for r in results) else 1
