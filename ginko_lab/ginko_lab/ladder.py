@@ -209,11 +209,12 @@ def write_ladder(results: Sequence[Mapping[str, Any]], out: Path, *, steps: int)
              'first 1,000 and the last 5,000 wander steps (a quarter each of a shorter wander); '
              'navigation: the tasks of `scripts/ginko run` by the planner\'s loop, learning on, '
              'from the initial and from the learned model with the rung\'s navigation '
-             'parameters (success, action steps per task); plan time: the rung\'s planner on the '
-             'learned model, ms per task. Means over seeds.', '',
+             'parameters (success, action steps per task, failed tasks included); plan time: the '
+             'rung\'s planner on the learned model, ms per task; learning: seconds to learn the '
+             'wander. Means over seeds.', '',
              '| world | rung | seeds | misclassification first | last | regions | nav initial '
-             '| steps | nav learned | steps | plan ms |', '|---|---|---|---|---|---|---|---|---|'
-             '---|---|']
+             '| steps | nav learned | steps | plan ms | learning s |',
+             '|---|---|---|---|---|---|---|---|---|---|---|---|']
     for r in rows:
         failed = '' if r['ok'] == r['seeds'] else f' ({r["seeds"] - r["ok"]} failed)'
         lines.append(
@@ -222,7 +223,7 @@ def write_ladder(results: Sequence[Mapping[str, Any]], out: Path, *, steps: int)
             f'{fmt(r["misclassification_last"], ".4f")} | {fmt(r["regions_final"], ".1f")} | '
             f'{fmt(r["nav_success_initial"], ".2f")} | {fmt(r["nav_steps_initial"], ".0f")} | '
             f'{fmt(r["nav_success_learned"], ".2f")} | {fmt(r["nav_steps_learned"], ".0f")} | '
-            f'{fmt(r["plan_ms"], ".2f")} |')
+            f'{fmt(r["plan_ms"], ".2f")} | {fmt(r["learn_seconds"], ".2f")} |')
     failures = [r for r in results if not r.get('ok')]
     if failures:
         lines += ['', '## Failed cells', '']

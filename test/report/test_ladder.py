@@ -39,6 +39,7 @@ def test_the_table_has_one_row_per_world_and_rung_in_ladder_order(tmp_path):
     def cell(rung, seed, mis, ok=True):
         return {'spec': {'world': 'default', 'rung': rung, 'seed': seed, 'out': f'x/{seed}'},
                 'ok': ok, 'misclassification_last': mis, 'plan_ms': 2.0, 'regions_final': 10,
+                'learn_seconds': 0.5,
                 **({} if ok else {'error': 'boom'})}
     results = [cell('all', 0, 0.004), cell('paper', 0, 0.002), cell('paper', 1, 0.004),
                cell('paper', 2, None, ok=False)]
@@ -49,6 +50,7 @@ def test_the_table_has_one_row_per_world_and_rung_in_ladder_order(tmp_path):
     assert float(rows[0]['misclassification_last']) == pytest.approx(0.003)
     text = md.read_text()
     assert '| default | paper | 3 (1 failed) | n/a | 0.0030 | 10.0 |' in text
+    assert text.splitlines()[6].endswith('| 2.00 | 0.50 |')  # plan ms, learning s
     assert '- `x/2`: boom' in text
 
 
