@@ -19,7 +19,8 @@ from typing import Any, Mapping, Optional
 
 from ginko_lab.errors import LabError
 
-__all__ = ['PROFILES', 'apply_profile', 'learning_overrides', 'load_profile', 'profile_file', 'profile_name', 'profile_section']
+__all__ = ['PROFILES', 'apply_profile', 'learning_overrides', 'load_profile', 'profile_file',
+           'profile_name', 'profile_section']
 
 PROFILES = ('default', 'paper')
 """The shipped profiles."""

@@ -37,7 +37,7 @@ from ginko_learner.errors import InvalidParameterError
 from ginko_learner.pls import BOUNDARIES, RANKINGS
 
 __all__ = ['CONSISTENCIES', 'DEFAULTS', 'IGNORED', 'REPARTITIONINGS', 'SIGNIFICANCES',
-           'LearnerParameters', 'NodeSettings']
+           'LearnerParameters', 'NodeSettings', 'parameter_about']
 
 REPARTITIONINGS = ('complete', 'incremental')
 CONSISTENCIES = ('active', 'passive')
@@ -47,10 +47,11 @@ IGNORED = ('sensor_names', 'use_sim_time')
 /ginko/learner/parameters records beside the initial model, and ROS's own ``use_sim_time``."""
 
 
-def _about(description: str, *, choices: tuple[str, ...] = (),
+def parameter_about(description: str, *, choices: tuple[str, ...] = (),
            integer: Optional[tuple[int, int]] = None,
            floating: Optional[tuple[float, float]] = None) -> dict[str, Any]:
-    """A field's metadata: what the node's ParameterDescriptor says about it."""
+    """A field's metadata: what the node's ParameterDescriptor says about it (every parameter
+    table's: ``ginko_planner.parameters`` too)."""
     return {'description': description, 'choices': choices, 'integer_range': integer,
             'floating_point_range': floating}
 
@@ -64,28 +65,28 @@ class LearnerParameters:
             parameter and the value).
     """
 
-    repartitioning: str = field(default='incremental', metadata=_about(
+    repartitioning: str = field(default='incremental', metadata=parameter_about(
         'complete (all of an action\'s space) or incremental (marked regions)',
         choices=REPARTITIONINGS))
-    consistency: str = field(default='active', metadata=_about(
+    consistency: str = field(default='active', metadata=parameter_about(
         'active (repartition at once) or passive (every passive_interval)',
         choices=CONSISTENCIES))
-    boundary: str = field(default='conservative', metadata=_about(
+    boundary: str = field(default='conservative', metadata=parameter_about(
         'PLS boundary placement: conservative or liberal', choices=BOUNDARIES))
-    passive_interval: int = field(default=100, metadata=_about(
+    passive_interval: int = field(default=100, metadata=parameter_about(
         'experiences between deferred repartitions in passive mode',
         integer=(1, 1_000_000)))
-    dead_band: Union[float, tuple[float, ...]] = field(default=1e-6, metadata=_about(
+    dead_band: Union[float, tuple[float, ...]] = field(default=1e-6, metadata=parameter_about(
         'largest change of a sensor that still reads as constant', floating=(0.0, 1e6)))
-    significance: str = field(default='bonferroni', metadata=_about(
+    significance: str = field(default='bonferroni', metadata=parameter_about(
         'PLS confidence factor: bonferroni (ours: corrected for a node\'s comparisons at '
         'alpha 0.05) or fixed (the paper: t_alpha as given)', choices=SIGNIFICANCES))
-    t_alpha: float = field(default=1.0, metadata=_about(
+    t_alpha: float = field(default=1.0, metadata=parameter_about(
         'the fixed PLS confidence factor (significance fixed)', floating=(0.0, 100.0)))
-    split_ranking: str = field(default='null_error', metadata=_about(
+    split_ranking: str = field(default='null_error', metadata=parameter_about(
         'how PLS ranks significant splits: null_error (ours) or dissimilarity (the paper\'s d)',
         choices=RANKINGS))
-    initial_model: Union[str, Mapping[str, Any]] = field(default='', metadata=_about(
+    initial_model: Union[str, Mapping[str, Any]] = field(default='', metadata=parameter_about(
         'YAML file of the deliberately inadequate initial model (empty: the shipped '
         'config/initial_model.yaml); offline also the model itself, as recorded'))
 
@@ -153,13 +154,13 @@ class LearnerParameters:
 class NodeSettings:
     """The learner node's own settings: where it journals and how often it publishes."""
 
-    run_dir: str = field(default='', metadata=_about(
+    run_dir: str = field(default='', metadata=parameter_about(
         'run folder for the experience journal; empty: no persistence'))
-    publish_period: float = field(default=0.1, metadata=_about(
+    publish_period: float = field(default=0.1, metadata=parameter_about(
         'seconds between status, model and marker updates', floating=(0.01, 60.0)))
-    publish_markers: bool = field(default=True, metadata=_about(
+    publish_markers: bool = field(default=True, metadata=parameter_about(
         'publish region markers for RViz/Foxglove'))
-    frame_id: str = field(default='world', metadata=_about('frame of the markers'))
+    frame_id: str = field(default='world', metadata=parameter_about('frame of the markers'))
 
 
 def _dead_band(value: Any) -> Union[float, tuple[float, ...]]:

@@ -13,19 +13,13 @@ profile turns each addition off (``docs/paper-profile.md``).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
-from typing import Any, Mapping, Optional
+from typing import Any, Mapping
 
 from ginko_learner.errors import InvalidParameterError
+from ginko_learner.parameters import parameter_about
 from ginko_planner.oqb import OQB_MODES
 
 __all__ = ['NavigationParameters']
-
-
-def _about(description: str, *, choices: tuple[str, ...] = (),
-           integer: Optional[tuple[int, int]] = None,
-           floating: Optional[tuple[float, float]] = None) -> dict[str, Any]:
-    return {'description': description, 'choices': choices, 'integer_range': integer,
-            'floating_point_range': floating}
 
 
 @dataclass(frozen=True)
@@ -36,26 +30,26 @@ class NavigationParameters:
         InvalidParameterError: a value outside its documented values.
     """
 
-    oqb: str = field(default='sweep', metadata=_about(
+    oqb: str = field(default='sweep', metadata=parameter_about(
         'reading of OQBs: sweep (ours: the goal\'s extension swept back to the first '
         'obstruction), contact or paper (the region intersected with the goal\'s extension)',
         choices=OQB_MODES))
-    optimistic: bool = field(default=True, metadata=_about(
+    optimistic: bool = field(default=True, metadata=parameter_about(
         'when the model has no plan, plan where it has no evidence with the actions\' nominal '
         'behaviours (ours); false: plan on the model only, as the paper does'))
-    clearance: bool = field(default=False, metadata=_about(
+    clearance: bool = field(default=False, metadata=parameter_about(
         'navigation plans keep a few action steps from the sides of obstructions they pass '
         '(ours); false: the paper\'s OQBs'))
-    probe_share: float = field(default=0.5, metadata=_about(
+    probe_share: float = field(default=0.5, metadata=parameter_about(
         'share of exploration holds probing actions that move toward the goal (ours); 0: the '
         'paper\'s random wander', floating=(0.0, 1.0)))
-    novelty: float = field(default=1.0, metadata=_about(
+    novelty: float = field(default=1.0, metadata=parameter_about(
         'exploration\'s bias toward actions not chosen lately (ours); 0: uniform, as the paper',
         floating=(0.0, 100.0)))
-    follow_obstacles: bool = field(default=True, metadata=_about(
+    follow_obstacles: bool = field(default=True, metadata=parameter_about(
         'after a stalled plan step, slide along what blocked it trying the action (ours); '
         'false: replan at once'))
-    max_hold: int = field(default=15, metadata=_about(
+    max_hold: int = field(default=15, metadata=parameter_about(
         'longest hold of an exploration action, steps', integer=(1, 10_000)))
 
     def __post_init__(self) -> None:
