@@ -4,8 +4,11 @@
 experiences: the paper's two repartitioning parameters (``repartitioning``: complete or
 incremental; ``consistency``: active or passive checking) and its two boundary placements
 (``boundary``), and our additions: ``passive_interval`` (when passive checking repartitions:
-the paper leaves it open) and ``dead_band`` (how large a change still reads as constant). The
-``initial_model`` is the paper's initial description of the robot's capabilities.
+the paper leaves it open) and ``dead_band`` (how large a change still reads as constant). PLS's
+confidence factor and ranking: ``significance`` (``bonferroni``, ours: ``t_alpha`` corrected
+for the node's comparisons; ``fixed``: the paper's fixed ``t_alpha``) and ``split_ranking``
+(``null_error``, ours; ``dissimilarity``: the paper's ``d``). The ``initial_model`` is the
+paper's initial description of the robot's capabilities.
 :class:`NodeSettings` holds the learner node's own settings (journal, publishing).
 
 Everything that needs a default reads it here: ``RegionMemory``'s keyword defaults, the learner
@@ -19,7 +22,7 @@ Traceback (most recent call last):
     ...
 ginko_learner.errors.InvalidParameterError: unknown learner parameter 'boundry' (= 'liberal'); \
 expected one of ['repartitioning', 'consistency', 'boundary', 'passive_interval', 'dead_band', \
-'initial_model']
+'significance', 't_alpha', 'split_ranking', 'initial_model']
 """
 from __future__ import annotations
 
@@ -31,22 +34,24 @@ from typing import Any, Mapping, Optional, Union
 import numpy as np
 
 from ginko_learner.errors import InvalidParameterError
-from ginko_learner.pls import BOUNDARIES
+from ginko_learner.pls import BOUNDARIES, RANKINGS
 
-__all__ = ['CONSISTENCIES', 'DEFAULTS', 'IGNORED', 'REPARTITIONINGS', 'LearnerParameters',
-           'NodeSettings']
+__all__ = ['CONSISTENCIES', 'DEFAULTS', 'IGNORED', 'REPARTITIONINGS', 'SIGNIFICANCES',
+           'LearnerParameters', 'NodeSettings', 'parameter_about']
 
 REPARTITIONINGS = ('complete', 'incremental')
 CONSISTENCIES = ('active', 'passive')
+SIGNIFICANCES = ('bonferroni', 'fixed')
 IGNORED = ('sensor_names', 'use_sim_time')
 """Keys a learner's parameters may carry that decide nothing here: the sensor names that
 /ginko/learner/parameters records beside the initial model, and ROS's own ``use_sim_time``."""
 
 
-def _about(description: str, *, choices: tuple[str, ...] = (),
+def parameter_about(description: str, *, choices: tuple[str, ...] = (),
            integer: Optional[tuple[int, int]] = None,
            floating: Optional[tuple[float, float]] = None) -> dict[str, Any]:
-    """A field's metadata: what the node's ParameterDescriptor says about it."""
+    """A field's metadata: what the node's ParameterDescriptor says about it (every parameter
+    table's: ``ginko_planner.parameters`` too)."""
     return {'description': description, 'choices': choices, 'integer_range': integer,
             'floating_point_range': floating}
 
@@ -60,20 +65,28 @@ class LearnerParameters:
             parameter and the value).
     """
 
-    repartitioning: str = field(default='incremental', metadata=_about(
+    repartitioning: str = field(default='incremental', metadata=parameter_about(
         'complete (all of an action\'s space) or incremental (marked regions)',
         choices=REPARTITIONINGS))
-    consistency: str = field(default='active', metadata=_about(
+    consistency: str = field(default='active', metadata=parameter_about(
         'active (repartition at once) or passive (every passive_interval)',
         choices=CONSISTENCIES))
-    boundary: str = field(default='conservative', metadata=_about(
+    boundary: str = field(default='conservative', metadata=parameter_about(
         'PLS boundary placement: conservative or liberal', choices=BOUNDARIES))
-    passive_interval: int = field(default=100, metadata=_about(
+    passive_interval: int = field(default=100, metadata=parameter_about(
         'experiences between deferred repartitions in passive mode',
         integer=(1, 1_000_000)))
-    dead_band: Union[float, tuple[float, ...]] = field(default=1e-6, metadata=_about(
+    dead_band: Union[float, tuple[float, ...]] = field(default=1e-6, metadata=parameter_about(
         'largest change of a sensor that still reads as constant', floating=(0.0, 1e6)))
-    initial_model: Union[str, Mapping[str, Any]] = field(default='', metadata=_about(
+    significance: str = field(default='bonferroni', metadata=parameter_about(
+        'PLS confidence factor: bonferroni (ours: corrected for a node\'s comparisons at '
+        'alpha 0.05) or fixed (the paper: t_alpha as given)', choices=SIGNIFICANCES))
+    t_alpha: float = field(default=1.0, metadata=parameter_about(
+        'the fixed PLS confidence factor (significance fixed)', floating=(0.0, 100.0)))
+    split_ranking: str = field(default='null_error', metadata=parameter_about(
+        'how PLS ranks significant splits: null_error (ours) or dissimilarity (the paper\'s d)',
+        choices=RANKINGS))
+    initial_model: Union[str, Mapping[str, Any]] = field(default='', metadata=parameter_about(
         'YAML file of the deliberately inadequate initial model (empty: the shipped '
         'config/initial_model.yaml); offline also the model itself, as recorded'))
 
@@ -90,6 +103,10 @@ class LearnerParameters:
                 f'passive_interval must be an integer >= 1; got {interval!r}')
         object.__setattr__(self, 'passive_interval', int(interval))
         object.__setattr__(self, 'dead_band', _dead_band(self.dead_band))
+        t = self.t_alpha
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0.0 <= t <= 100.0:
+            raise InvalidParameterError(f't_alpha must be a number in [0, 100]; got {t!r}')
+        object.__setattr__(self, 't_alpha', float(t))
         if isinstance(self.initial_model, PathLike):
             object.__setattr__(self, 'initial_model', str(self.initial_model))
         if not isinstance(self.initial_model, (str, Mapping)):
@@ -122,20 +139,28 @@ class LearnerParameters:
         band = self.dead_band
         return {'repartitioning': self.repartitioning, 'consistency': self.consistency,
                 'boundary': self.boundary, 'passive_interval': self.passive_interval,
-                'dead_band': list(band) if isinstance(band, tuple) else band}
+                'dead_band': list(band) if isinstance(band, tuple) else band,
+                'significance': self.significance, 't_alpha': self.t_alpha,
+                'split_ranking': self.split_ranking}
+
+    def memory_options(self) -> dict[str, Any]:
+        """``RegionMemory``'s keywords for PLS: the fixed ``t_alpha`` (None: corrected) and the
+        ranking."""
+        return {'t_alpha': self.t_alpha if self.significance == 'fixed' else None,
+                'split_ranking': self.split_ranking}
 
 
 @dataclass(frozen=True)
 class NodeSettings:
     """The learner node's own settings: where it journals and how often it publishes."""
 
-    run_dir: str = field(default='', metadata=_about(
+    run_dir: str = field(default='', metadata=parameter_about(
         'run folder for the experience journal; empty: no persistence'))
-    publish_period: float = field(default=0.1, metadata=_about(
+    publish_period: float = field(default=0.1, metadata=parameter_about(
         'seconds between status, model and marker updates', floating=(0.01, 60.0)))
-    publish_markers: bool = field(default=True, metadata=_about(
+    publish_markers: bool = field(default=True, metadata=parameter_about(
         'publish region markers for RViz/Foxglove'))
-    frame_id: str = field(default='world', metadata=_about('frame of the markers'))
+    frame_id: str = field(default='world', metadata=parameter_about('frame of the markers'))
 
 
 def _dead_band(value: Any) -> Union[float, tuple[float, ...]]:
