@@ -12,6 +12,8 @@ ginko_learner:
     boundary: conservative        # conservative | liberal
     passive_interval: 100
     dead_band: 1.0e-06
+    max_abs_value: 1.0e+06        # larger sensor values are refused (ginko_learner/README.md)
+    max_change: 1.0e+04           # larger changes in one step are refused
     publish_period: 0.1
 ginko_planner:
   ros__parameters:

@@ -33,6 +33,8 @@ from ginko_lab.topics import (CONFIGURATION_TOPIC, EXECUTED_ACTION_TOPIC, PARAME
                               RELEARNS_TOPIC, STATUS_TOPIC, TOPICS, TYPES)
 from ginko_learner.errors import GinkoError, InvalidParameterError
 from ginko_learner.memory import RegionMemory
+from ginko_learner.parameters import LearnerParameters
+from ginko_learner.plausibility import REASONS, StepLedger, refusal_codes
 from ginko_learner.replay import apply_relearn, check_relearn, memory_from_parameters
 
 __all__ = ['BATCH', 'OnlineStatus', 'RelearnRequest', 'RelearnResult', 'relearn_bag',
@@ -65,8 +67,12 @@ class RelearnResult:
         relearns_skipped: Requests recorded after more experiences than the stream holds
             (a truncated bag) or invalid for this memory.
         dropped: Unpaired configurations or actions the builder dropped (its window was full).
-        rejected: Experiences the memory refused (NaN values, unknown action, wrong sizes), as
-            the live learner refuses them.
+        rejected: Experiences refused (duplicates, earlier steps, implausible values, unknown
+            action: ``ginko_learner.plausibility``), as the live learner refuses them.
+        refusals: Of those, how many for each reason (only reasons that occurred).
+        steps_unseen: Steps of the executor that never formed an experience in the stream
+            (gaps in its step numbers: lost by the recorder, or never published).
+        gaps: How many such gaps (runs of missing steps).
         ignored_configurations: Configurations whose sensor names differ from the model's.
         failed_actions: ExecutedAction messages with ``success=false`` (nothing moved).
         messages: Messages read of the relearning topics.
@@ -86,6 +92,9 @@ class RelearnResult:
     relearns_skipped: int = 0
     dropped: int = 0
     rejected: int = 0
+    refusals: Mapping[str, int] = field(default_factory=dict)
+    steps_unseen: int = 0
+    gaps: int = 0
     ignored_configurations: int = 0
     failed_actions: int = 0
     messages: int = 0
@@ -196,7 +205,13 @@ def _relearn(columns: Mapping[str, TopicColumn], start: float, *,
     paired = stream_experiences(columns.get(CONFIGURATION_TOPIC, TopicColumn.empty()),
                                 columns.get(EXECUTED_ACTION_TOPIC, TopicColumn.empty()),
                                 memory.sensor_names, decode=decode, window=window)
-    valid = paired.valid(memory.actions)
+    ledger = StepLedger(window=max(2, len(paired)))
+    codes = refusal_codes(paired.before, paired.after, paired.episode, paired.step,
+                          LearnerParameters.from_mapping(used).limits(), ledger)
+    known = paired.valid(memory.actions)  # known action and finite values
+    refusals = {reason: int((codes == i + 1).sum()) for i, reason in enumerate(REASONS)}
+    refusals['unknown action'] = int(((codes == 0) & ~known).sum())
+    valid = (codes == 0) & known
     before, after = paired.before[valid], paired.after[valid]
     action_names = [paired.action_names[c] for c in paired.codes[valid].tolist()]
 
@@ -231,7 +246,9 @@ def _relearn(columns: Mapping[str, TopicColumn], start: float, *,
         memory=memory, parameters=used, parameters_source=source, overrides=pinned,
         experiences=done, relearns_applied=applied, relearns_skipped=skipped,
         dropped=paired.dropped,
-        rejected=int(valid.size - total), ignored_configurations=paired.ignored_configurations,
+        rejected=int(valid.size - total),
+        refusals={k: n for k, n in refusals.items() if n}, steps_unseen=ledger.unseen,
+        gaps=ledger.gaps, ignored_configurations=paired.ignored_configurations,
         failed_actions=paired.failed_actions, messages=messages, online=online,
         seconds=time.perf_counter() - start, vectorised=paired.vectorised)
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import sys
 import time
+from collections import deque
 from dataclasses import fields, replace
 from pathlib import Path
 from typing import Optional
@@ -20,6 +21,7 @@ from ginko_msgs.msg import Configuration, ExecutedAction, Experience, LearnerSta
 from ginko_msgs.msg import Model as ModelMsg
 from ginko_msgs.srv import Classify, GetModel, GetWorld, Relearn
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import String
@@ -33,6 +35,7 @@ from ginko_learner.initial_model import default_initial_model_path, initial_mode
 from ginko_learner.journal import ExperienceJournal
 from ginko_learner.memory import RegionMemory
 from ginko_learner.parameters import LearnerParameters, NodeSettings
+from ginko_learner.plausibility import REASONS, StepLedger, refusal
 from ginko_learner.replay import (apply_relearn, check_relearn, memory_from_parameters,
                                   replay_journal)
 from ginko_ros import qos
@@ -45,6 +48,10 @@ from ginko_ros.streams import UndecodableLog, take_queued
 #: to ~40 messages at the graph's rate) took 0.7 s less CPU per 20,000-step wander than 2 ms;
 #: services wait at most this long more (acknowledgements go out every publish_period anyway).
 BATCH_PERIOD = 0.010
+STREAM_TOPICS = ('/ginko/configuration', '/ginko/executed_action')
+MAX_LOG = 300  # characters of a peer's text in one log line
+UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name of a node not discovered yet
+UNDECIDED = 10_000  # experiences kept while the streams' publishers are not known yet
 SEED_RESEND_AFTER = 2.0  # s without an answer to the seeding GetWorld before asking again
 JOURNAL_NAME = 'experiences.jsonl'
 
@@ -80,7 +87,8 @@ class LearnerNode(Node):
         super().__init__('ginko_learner')
         # Every parameter, its default, description and range from ginko_learner.parameters;
         # the initial model's default is the shipped file, resolved here.
-        defaults = {'initial_model': str(default_initial_model_path())}
+        defaults = {'initial_model': str(default_initial_model_path()),
+                    'executors': list(NodeSettings().executors)}
         for table in (LearnerParameters, NodeSettings):
             for f in fields(table):
                 self.declare_parameter(f.name, defaults.get(f.name, f.default),
@@ -105,6 +113,20 @@ class LearnerNode(Node):
                 f'restored {restored} experiences from {journal_path} in '
                 f'{time.monotonic() - start:.2f} s')
         self._builder = ExperienceBuilder()
+        # Only real experiences (ginko_learner.plausibility): each (episode, step) once, in
+        # order, with plausible values, and only while one node (the executor) publishes both
+        # streams: a second publisher's steps cannot be told from the executor's.
+        self._limits = learning.limits()
+        self._ledger = StepLedger(
+            last=(self._last_episode, self._last_step) if restored else None)
+        self._refused = {reason: 0 for reason in (*REASONS, 'several publishers')}
+        self._refusal_logged: dict[str, float] = {}  # reason -> when last logged
+        self._publisher_counts = (-1, -1)
+        # Why the streams cannot be trusted now; '': executors only; None: not known yet (a
+        # publisher's endpoint is discovered a moment before its node's name).
+        self._foreign: str | None = None
+        self._undecided: deque = deque(maxlen=UNDECIDED)
+        self._executors = frozenset(params['executors'])
         self._sensor_names = list(self.memory.sensor_names)
         self._names_warned = False
         self._published_version = -1
@@ -156,14 +178,18 @@ class LearnerNode(Node):
         return {'repartitioning': m.repartitioning, 'consistency': m.consistency,
                 'boundary': m.boundary, 'passive_interval': m.passive_interval,
                 'dead_band': list(m.dead_band), 'sensor_names': list(m.sensor_names),
+                'max_abs_value': self._limits.max_abs_value,
+                'max_change': self._limits.max_change,
                 'initial_model': initial_model_of(self._params['initial_model']).as_dict()}
 
     # --- topics ---------------------------------------------------------------------------
     def _on_configuration_batch(self, data: bytes) -> None:
+        self._check_publishers()
         self._on_raw_configuration(data)
         self._take_queued()
 
     def _on_executed_batch(self, data: bytes) -> None:
+        self._check_publishers()
         self._on_raw_executed(data)
         self._take_queued()
 
@@ -184,8 +210,8 @@ class LearnerNode(Node):
             if not self._names_warned:
                 self._names_warned = True
                 self.get_logger().error(
-                    f'configuration sensors {list(msg.names)} differ from the model\'s '
-                    f'{self._sensor_names}: ignoring such configurations')
+                    f'configuration sensors {_capped(list(msg.names))} differ from the '
+                    f'model\'s {self._sensor_names}: ignoring such configurations')
             return
         self._learn(self._builder.add_configuration(msg.episode, msg.step, msg.values))
 
@@ -213,12 +239,84 @@ class LearnerNode(Node):
         if msg.success:
             self._learn(self._builder.add_action(msg.episode, msg.step, msg.action))
 
+    def _check_publishers(self) -> None:
+        """Trust the streams only while executors alone publish them, one endpoint each.
+
+        Checked when the publisher counts change (two cheap counts per batch): a peer's
+        publisher is discovered before any of its messages can arrive, so the check at each
+        batch sees it before its first message is taken. One endpoint per name and topic: a
+        peer that copies the simulator's name is a second endpoint all the same.
+        """
+        counts = tuple(self.count_publishers(t) for t in STREAM_TOPICS)
+        if counts == self._publisher_counts:
+            return
+        self._publisher_counts = counts
+        nodes = {t: [i.node_name for i in self.get_publishers_info_by_topic(t)]
+                 for t in STREAM_TOPICS}
+        if any(n == UNKNOWN_NODE for names in nodes.values() for n in names):
+            self._publisher_counts = (-1, -1)  # ask again at the next batch or tick
+            self._foreign = None  # undecided: experiences wait (bounded) until it is known
+            return
+        foreign = ''
+        if any(n not in self._executors or names.count(n) > 1
+               for names in nodes.values() for n in names):
+            foreign = '; '.join(f'{t} has publishers {_capped(sorted(n))}'
+                                for t, n in nodes.items())
+        if foreign != self._foreign:
+            if foreign:
+                self.get_logger().error(
+                    f'{foreign}: only the executors {sorted(self._executors)} may publish them, '
+                    'one publisher each (another\'s steps cannot be told from theirs), so no '
+                    'experience is learned meanwhile')
+            else:
+                self.get_logger().info(f'only executors publish the streams: {nodes}')
+        self._foreign = foreign
+        waiting, self._undecided = self._undecided, deque(maxlen=UNDECIDED)
+        self._learn(waiting)
+
+    def _refuse(self, topic: str, exp, reason: str, key: str) -> None:
+        """Count a refusal; log it, at most once a second per reason (with the counts)."""
+        self._refused[key] += 1
+        now = time.monotonic()
+        if now - self._refusal_logged.get(key, -1.0) < 1.0:
+            return
+        self._refusal_logged[key] = now
+        counts = ', '.join(f'{k} {n}' for k, n in self._refused.items() if n)
+        self.get_logger().warning(
+            f'{topic}: refused the experience of episode {exp.episode} step {exp.step}: '
+            f'{reason} (refused so far: {counts})')
+
+    def _admit(self, exp) -> bool:
+        """Whether an experience is real (ginko_learner.plausibility); refusals are counted."""
+        if self._foreign is None:  # a publisher's node is not known yet: decide then
+            if len(self._undecided) == UNDECIDED:
+                self._refuse(STREAM_TOPICS[1], self._undecided[0], 'publishers unknown for '
+                             f'{UNDECIDED} experiences', 'several publishers')
+            self._undecided.append(exp)
+            return False
+        if self._foreign:  # before the ledger: a peer's step from the future takes no key
+            self._refuse(STREAM_TOPICS[1], exp, self._foreign, 'several publishers')
+            return False
+        verdict = self._ledger.admit(exp.episode, exp.step)
+        if verdict is not None:
+            self._refuse(STREAM_TOPICS[1], exp, verdict, verdict)
+            return False
+        reason = refusal(exp.before, exp.after, self._limits)
+        if reason is not None:
+            self._refuse(STREAM_TOPICS[0], exp, reason, reason.split(' (')[0])
+            return False
+        return True
+
     def _learn(self, experiences) -> None:
         for exp in experiences:
+            if not self._admit(exp):
+                continue
             try:
                 observation = self.memory.observe(exp.before, exp.action, exp.after)
             except GinkoError as err:
-                self.get_logger().warning(f'experience at step {exp.step} not learned: {err}')
+                self.get_logger().warning(
+                    f'experience at step {exp.step} not learned: {str(err)[:MAX_LOG]}',
+                    throttle_duration_sec=1.0)
                 continue
             if observation.misclassified:
                 self._publish_misclassified(exp, observation)
@@ -239,6 +337,7 @@ class LearnerNode(Node):
 
     # --- periodic: acknowledge, publish ------------------------------------------------------
     def _tick(self) -> None:
+        self._check_publishers()
         if self._journal is not None:
             self._journal.flush()
         self._acknowledged = self.memory.experiences
@@ -258,7 +357,9 @@ class LearnerNode(Node):
                             last_episode=self._last_episode,
                             misclassifications=m.misclassifications,
                             repartitions=m.repartitions, regions=m.n_regions(),
-                            model_version=m.version)
+                            model_version=m.version, refused=sum(self._refused.values()),
+                            duplicates=self._refused['duplicate'],
+                            steps_unseen=self._ledger.unseen)
         msg.header.stamp = self.get_clock().now().to_msg()
         return msg
 
@@ -339,6 +440,12 @@ class LearnerNode(Node):
             self._journal.close()
 
 
+def _capped(names: list[str], most: int = 8) -> str:
+    """A list of names for a log line, at most ``most`` of them (a peer may start many)."""
+    shown = ', '.join(n[:80] for n in names[:most])
+    return f'[{shown}' + (f', ... {len(names) - most} more]' if len(names) > most else ']')
+
+
 def main(args: list[str] | None = None) -> int:
     rclpy.init(args=args)
     node = None
@@ -351,6 +458,9 @@ def main(args: list[str] | None = None) -> int:
             time.sleep(BATCH_PERIOD)  # let messages queue up: taken in batches
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:  # SIGTERM shut the context down between rclpy.ok() and the wait
+        if rclpy.ok():
+            raise
     except GinkoError as err:
         print(f'learner_node: {err}', file=sys.stderr)
         return 2

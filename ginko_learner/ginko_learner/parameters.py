@@ -4,7 +4,9 @@
 experiences: the paper's two repartitioning parameters (``repartitioning``: complete or
 incremental; ``consistency``: active or passive checking) and its two boundary placements
 (``boundary``), and our additions: ``passive_interval`` (when passive checking repartitions:
-the paper leaves it open) and ``dead_band`` (how large a change still reads as constant). The
+the paper leaves it open), ``dead_band`` (how large a change still reads as constant) and
+``max_abs_value`` and ``max_change`` (what is no plausible reading: ``ginko_learner.plausibility``).
+The
 ``initial_model`` is the paper's initial description of the robot's capabilities.
 :class:`NodeSettings` holds the learner node's own settings (journal, publishing).
 
@@ -19,7 +21,7 @@ Traceback (most recent call last):
     ...
 ginko_learner.errors.InvalidParameterError: unknown learner parameter 'boundry' (= 'liberal'); \
 expected one of ['repartitioning', 'consistency', 'boundary', 'passive_interval', 'dead_band', \
-'initial_model']
+'max_abs_value', 'max_change', 'initial_model']
 """
 from __future__ import annotations
 
@@ -31,6 +33,7 @@ from typing import Any, Mapping, Optional, Union
 import numpy as np
 
 from ginko_learner.errors import InvalidParameterError
+from ginko_learner.plausibility import Limits
 from ginko_learner.pls import BOUNDARIES
 
 __all__ = ['CONSISTENCIES', 'DEFAULTS', 'IGNORED', 'REPARTITIONINGS', 'LearnerParameters',
@@ -38,6 +41,8 @@ __all__ = ['CONSISTENCIES', 'DEFAULTS', 'IGNORED', 'REPARTITIONINGS', 'LearnerPa
 
 REPARTITIONINGS = ('complete', 'incremental')
 CONSISTENCIES = ('active', 'passive')
+EXECUTORS = ('ginko_sim', 'ginko_adapter', 'ginko_replay')
+"""The nodes that execute steps (the simulator, a robot's adapter) or replay recorded ones."""
 IGNORED = ('sensor_names', 'use_sim_time')
 """Keys a learner's parameters may carry that decide nothing here: the sensor names that
 /ginko/learner/parameters records beside the initial model, and ROS's own ``use_sim_time``."""
@@ -73,6 +78,12 @@ class LearnerParameters:
         integer=(1, 1_000_000)))
     dead_band: Union[float, tuple[float, ...]] = field(default=1e-6, metadata=_about(
         'largest change of a sensor that still reads as constant', floating=(0.0, 1e6)))
+    max_abs_value: float = field(default=1e6, metadata=_about(
+        'largest magnitude of a plausible sensor value; experiences beyond it are refused',
+        floating=(1e-6, 1e300)))
+    max_change: float = field(default=1e4, metadata=_about(
+        'largest plausible change of one sensor in one step; larger ones are refused',
+        floating=(1e-6, 1e300)))
     initial_model: Union[str, Mapping[str, Any]] = field(default='', metadata=_about(
         'YAML file of the deliberately inadequate initial model (empty: the shipped '
         'config/initial_model.yaml); offline also the model itself, as recorded'))
@@ -90,6 +101,9 @@ class LearnerParameters:
                 f'passive_interval must be an integer >= 1; got {interval!r}')
         object.__setattr__(self, 'passive_interval', int(interval))
         object.__setattr__(self, 'dead_band', _dead_band(self.dead_band))
+        limits = Limits(self.max_abs_value, self.max_change)  # raises for a bad one
+        object.__setattr__(self, 'max_abs_value', limits.max_abs_value)
+        object.__setattr__(self, 'max_change', limits.max_change)
         if isinstance(self.initial_model, PathLike):
             object.__setattr__(self, 'initial_model', str(self.initial_model))
         if not isinstance(self.initial_model, (str, Mapping)):
@@ -117,6 +131,10 @@ class LearnerParameters:
             chosen['passive_interval'] = int(chosen['passive_interval'])  # 100.0 from YAML
         return cls(**chosen)
 
+    def limits(self) -> Limits:
+        """What a plausible reading is (``ginko_learner.plausibility``)."""
+        return Limits(self.max_abs_value, self.max_change)
+
     def strategy(self) -> dict[str, Any]:
         """The strategy and dead band as plain values (what a run's report shows)."""
         band = self.dead_band
@@ -136,6 +154,10 @@ class NodeSettings:
     publish_markers: bool = field(default=True, metadata=_about(
         'publish region markers for RViz/Foxglove'))
     frame_id: str = field(default='world', metadata=_about('frame of the markers'))
+    executors: tuple[str, ...] = field(default=EXECUTORS, metadata=_about(
+        'names of the nodes whose /ginko/configuration and /ginko/executed_action are learned '
+        '(each with one publisher per stream); while any other node publishes on them, no '
+        'experience is learned (ginko_learner/README.md)'))
 
 
 def _dead_band(value: Any) -> Union[float, tuple[float, ...]]:

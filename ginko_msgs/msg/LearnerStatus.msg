@@ -8,3 +8,6 @@ uint64 misclassifications
 uint64 repartitions
 uint32 regions
 uint64 model_version
+uint64 refused            # experiences refused: duplicates, earlier steps, implausible values, foreign publishers
+uint64 duplicates         # of those, repeats of an (episode, step) already admitted
+uint64 steps_unseen       # steps the executor announced that never reached the learner (gaps)

@@ -309,6 +309,9 @@ class LearnerStatusFields(NamedTuple):
     repartitions: int
     regions: int
     model_version: int
+    refused: int = 0
+    duplicates: int = 0
+    steps_unseen: int = 0
 
 
 # Layouts seen before, per message length: the bytes between and after the numbers (strings,
@@ -424,7 +427,10 @@ def decode_learner_status(data: bytes) -> LearnerStatusFields:
     r = _Reader(data, 'ginko_msgs/msg/LearnerStatus')
     r.stamp()
     r.string()  # frame_id
-    return LearnerStatusFields(r.u64(), r.u64(), r.u32(), r.u64(), r.u64(), r.u32(), r.u64())
+    counters = (r.u64(), r.u64(), r.u32(), r.u64(), r.u64(), r.u32(), r.u64())
+    if r.pos == r.size:  # recorded before the refusal counters were added
+        return LearnerStatusFields(*counters)
+    return LearnerStatusFields(*counters, r.u64(), r.u64(), r.u64())
 
 
 # -- layouts of many messages at once -------------------------------------------------------------

@@ -34,7 +34,8 @@ LAYOUTS: dict[str, Fields] = {
     'ginko_msgs/msg/LearnerStatus': (
         ('std_msgs/Header', 'header'), ('uint64', 'experiences'), ('uint64', 'last_step'),
         ('uint32', 'last_episode'), ('uint64', 'misclassifications'),
-        ('uint64', 'repartitions'), ('uint32', 'regions'), ('uint64', 'model_version')),
+        ('uint64', 'repartitions'), ('uint32', 'regions'), ('uint64', 'model_version'),
+        ('uint64', 'refused'), ('uint64', 'duplicates'), ('uint64', 'steps_unseen')),
     'std_msgs/msg/String': (('string', 'data'),),
     'std_msgs/msg/Header': (('builtin_interfaces/Time', 'stamp'), ('string', 'frame_id')),
     'builtin_interfaces/msg/Time': (('int32', 'sec'), ('uint32', 'nanosec')),

@@ -62,3 +62,36 @@ class UndecodableLog:
                 self._logger.warning(message, throttle_duration_sec=5.0)
             return
         handle(msg)
+
+
+class StepGaps:
+    """Counts the executor's steps a follower never saw, from the step numbers it did see.
+
+    The simulator and the adapter number their steps 1, 2, 3, ... across episodes (a reset
+    keeps the count; a restarted simulator starts again at 0 in a fresh episode), so a jump from
+    step s to s + k misses k - 1 steps; a step at or below the last one (a resend, a restart)
+    misses none.
+
+    >>> gaps = StepGaps()
+    >>> [gaps.see(s) for s in (1, 2, 5, 5, 6, 0, 1)]
+    [0, 0, 2, 0, 0, 0, 0]
+    >>> gaps.unseen, gaps.gaps
+    (2, 1)
+    """
+
+    __slots__ = ('last', 'unseen', 'gaps')
+
+    def __init__(self, last: int | None = None) -> None:
+        self.last = last
+        self.unseen = 0
+        self.gaps = 0
+
+    def see(self, step: int) -> int:
+        """Note a step seen; return how many steps before it were never seen."""
+        last, self.last = self.last, step
+        if last is None or step <= last + 1:
+            return 0
+        missing = step - last - 1
+        self.unseen += missing
+        self.gaps += 1
+        return missing

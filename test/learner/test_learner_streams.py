@@ -42,7 +42,8 @@ def test_undecodable_stream_messages_are_logged_and_the_rest_is_learned(ros_env,
 def _start_learner(ros_env, python, log) -> subprocess.Popen:
     with log.open('w') as out:
         return subprocess.Popen([python, '-m', 'ginko_learner.learner_node', '--ros-args',
-                                 '-p', 'publish_period:=0.05'],
+                                 '-p', 'publish_period:=0.05',
+                                 '-p', 'executors:=[ginko_test_graph]'],  # the test's node
                                 env=ros_env, stdout=out, stderr=subprocess.STDOUT)
 
 

@@ -78,11 +78,12 @@ def test_string_and_learner_status_decoders_agree_with_rosbags(typestore):
     assert decode_string(data).data == '{"a": 1}'
     status = typestore.types['ginko_msgs/msg/LearnerStatus'](
         header=_header(typestore, 5, 'abc'), experiences=123456789012, last_step=7,
-        last_episode=3, misclassifications=42, repartitions=17, regions=9, model_version=99)
+        last_episode=3, misclassifications=42, repartitions=17, regions=9, model_version=99,
+        refused=6, duplicates=2, steps_unseen=31)
     got = decode_learner_status(bytes(typestore.serialize_cdr(
         status, 'ginko_msgs/msg/LearnerStatus')))
-    assert (got.experiences, got.misclassifications, got.repartitions, got.regions) == (
-        123456789012, 42, 17, 9)
+    assert (got.experiences, got.misclassifications, got.repartitions, got.regions,
+            got.refused, got.duplicates, got.steps_unseen) == (123456789012, 42, 17, 9, 6, 2, 31)
 
 
 @pytest.mark.parametrize('data', [b'', b'\x00', b'\x01\x00\x00\x00', b'\x00\x07\x00\x00abcd',

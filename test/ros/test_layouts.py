@@ -79,10 +79,15 @@ def test_messages_made_from_the_layouts_decode_with_the_codec_and_back():
         assert (fields.action, fields.id, fields.source) == ('move_left', 5, 'planner')
         status = t['ginko_msgs/msg/LearnerStatus'](
             header=h, experiences=10, last_step=9, last_episode=1, misclassifications=3,
-            repartitions=2, regions=6, model_version=8)
+            repartitions=2, regions=6, model_version=8, refused=5, duplicates=4,
+            steps_unseen=11)
         raw = bytes(store.serialize_cdr(status, 'ginko_msgs/msg/LearnerStatus',
                                         little_endian=little_endian))
-        assert cdr.decode_learner_status(raw) == cdr.LearnerStatusFields(10, 9, 1, 3, 2, 6, 8)
+        assert cdr.decode_learner_status(raw) == cdr.LearnerStatusFields(
+            10, 9, 1, 3, 2, 6, 8, 5, 4, 11)
+        # a status recorded before the refusal counters: its counters, the new ones 0
+        assert cdr.decode_learner_status(raw[:-24]) == cdr.LearnerStatusFields(
+            10, 9, 1, 3, 2, 6, 8)
         text = t['std_msgs/msg/String'](data='{"a": 1}')
         raw = bytes(store.serialize_cdr(text, 'std_msgs/msg/String',
                                         little_endian=little_endian))

@@ -41,7 +41,8 @@ import numpy as np
 
 from ginko_learner.behaviour import DeadBand, check_dead_band
 from ginko_learner.box import Box
-from ginko_learner.errors import DimensionMismatchError, InvalidParameterError, UnknownActionError
+from ginko_learner.errors import (DimensionMismatchError, InvalidDataError, InvalidParameterError,
+                                  UnknownActionError)
 from ginko_learner.initial_model import InitialModel
 from ginko_learner.memory.inputs import _check_choice, _fast_point, _nominal_behaviours, _points
 from ginko_learner.memory.persistence import _Persistence
@@ -295,12 +296,14 @@ class RegionMemory(_Persistence):
         Raises:
             UnknownActionError: the action is not in the model.
             DimensionMismatchError: a configuration has the wrong number of sensors.
-            InvalidDataError: NaN or infinite sensor values.
+            InvalidDataError: NaN or infinite sensor values, or a change that overflows.
         """
         state = self._action(action)
         b = _fast_point(before, 'before', self._sensor_names)
         a = _fast_point(after, 'after', self._sensor_names)
         change = [y - x for x, y in zip(b, a)]
+        if not all(map(math.isfinite, change)):  # finite values, infinite change: never stored
+            raise InvalidDataError(f'the change {change} from {b} to {a} is not finite')
         observed = tuple(0 if abs(c) <= band else (1 if c > 0 else -1)
                          for c, band in zip(change, self._band))
         code = state.code(observed)
@@ -372,7 +375,11 @@ class RegionMemory(_Persistence):
                 f'unknown action {bad!r}; the memory knows {order}') from None
         if n == 0:
             return []
-        change = a - b
+        with np.errstate(over='ignore', invalid='ignore'):
+            change = a - b
+        if not np.isfinite(change).all():  # finite values, infinite change: never stored
+            row = int(np.argwhere(~np.isfinite(change))[0][0])
+            raise InvalidDataError(f'the change of experience {row} is not finite')
         signs = np.sign(change).astype(np.int64)
         signs[np.abs(change) <= self._dead_band] = 0
         # Behaviour codes in order of first appearance per action, as observe() assigns them.
