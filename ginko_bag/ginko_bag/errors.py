@@ -34,3 +34,20 @@ class RecorderConfigError(BagError, ValueError):
 
     def __init__(self, message: str) -> None:
         super().__init__(message, kind='invalid')
+
+
+class CorruptChunkError(BagError):
+    """A chunk whose records do not match its stored CRC (a flipped bit on disk or in transit).
+
+    Attributes:
+        path: The file holding it.
+        offset: The chunk's byte offset in the file.
+    """
+
+    def __init__(self, path: object, offset: int, stored: int, computed: int) -> None:
+        super().__init__(
+            f'{path}: the chunk at byte {offset} fails its CRC check (stored {stored:#010x}, '
+            f'computed {computed:#010x}): the bag is corrupt; read the other chunks with '
+            '--salvage', kind='corrupt')
+        self.path = path
+        self.offset = offset

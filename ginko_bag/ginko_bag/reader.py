@@ -6,6 +6,10 @@ SIGKILLed recorder leaves) is refused unless ``salvage=True``: then the complete
 found by walking record headers and fed to ``mcap.stream_reader.StreamReader`` with chunk CRCs
 checked, so every message of a finished chunk is read and nothing of a half-written one.
 
+Every chunk's CRC is checked (and the data section's CRC, where the writer stored one): a
+mismatch is a ``CorruptChunkError`` naming the chunk, or with ``salvage=True`` the chunk is
+skipped and counted in ``BagReader.corrupt_chunks``.
+
 Messages stay raw CDR bytes; ``BagReader.deserialize`` decodes them with a rosbags typestore
 built from the bag's own schemas, so bags open on machines without the message packages.
 """
@@ -14,6 +18,7 @@ from __future__ import annotations
 import functools
 import os
 import struct
+import zlib
 from pathlib import Path
 from types import TracebackType
 from typing import IO, TYPE_CHECKING, Any, Generator, Iterable, Iterator, NamedTuple, cast
@@ -23,7 +28,7 @@ from mcap.reader import make_reader
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from ginko_bag.errors import BagError
+from ginko_bag.errors import BagError, CorruptChunkError
 from ginko_bag.files import (
     RECORD_HEADER, ROSBAG2_METADATA_NAME, FileState, bag_files, check_file)
 from ginko_bag.metadata import (
@@ -134,6 +139,7 @@ class BagReader:
                     f'repair it with `ginko bag repair {self.path}` or read it with --salvage',
                     kind='truncated')
         self.salvage = salvage
+        self._corrupt: set[tuple[str, int]] = set()  # chunks skipped under salvage
         self._schemas: dict[str, tuple[str, bytes]] = {}
         self._topics: dict[str, TopicInfo] = {}
         self._typestore: Typestore | None = None
@@ -158,6 +164,16 @@ class BagReader:
     def topics(self) -> tuple[TopicInfo, ...]:
         """Every topic, with its message count in the readable part of the bag."""
         return tuple(self._topics.values())
+
+    @property
+    def corrupt_chunks(self) -> int:
+        """Chunks skipped so far under salvage because their CRC did not match."""
+        return len(self._corrupt)
+
+    @property
+    def corrupt_chunk_offsets(self) -> list[tuple[str, int]]:
+        """(file, byte offset) of each such chunk."""
+        return sorted(self._corrupt)
 
     @property
     def truncated(self) -> bool:
@@ -301,12 +317,23 @@ class BagReader:
                     if wanted is None or channel.topic in wanted:
                         schema = summary.schemas.get(channel.schema_id)
                         channels[cid] = (channel.topic, schema.name if schema else '')
+                if wanted is None:
+                    check_data_section(state.path, stream)
                 for index in sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset):
                     if wanted is not None and index.message_index_offsets and not any(
                             cid in channels for cid in index.message_index_offsets):
                         continue
                     stream.seek(index.chunk_start_offset)
-                    yield from _chunk_messages(stream.read(index.chunk_length), channels)
+                    try:
+                        messages = list(_chunk_messages(
+                            stream.read(index.chunk_length), channels,
+                            where=(state.path, index.chunk_start_offset)))
+                    except CorruptChunkError:
+                        if not self.salvage:
+                            raise
+                        self._corrupt.add((str(state.path), index.chunk_start_offset))
+                        continue
+                    yield from messages
         except _READ_ERRORS as err:
             raise BagError(f'{state.path} is corrupt: {type(err).__name__}: {err}',
                            kind='corrupt') from err
@@ -374,18 +401,54 @@ _CHUNK_FIXED = struct.Struct('<QQQI')
 _MESSAGE_FIELDS = struct.Struct('<HIQQ')
 
 
-def _chunk_messages(record: bytes,
-                    channels: dict[int, tuple[str, str]]) -> Iterator[BagMessage]:
+def check_data_section(path: Path, stream: IO[bytes]) -> None:
+    """Raise ``BagError`` if the file's data section CRC is stored (nonzero) and wrong.
+
+    The CRC covers every byte before the DataEnd record, which sits just before the summary
+    (or the footer); our writer stores 0 (chunk CRCs cover the messages), rosbag2's stores it.
+    """
+    size = stream.seek(0, os.SEEK_END)
+    if size < 8 + 29 + 13:
+        return
+    stream.seek(size - 8 - 29)
+    footer = stream.read(29)
+    opcode, _length, summary_start, _summary_offsets, _crc = struct.unpack('<BQQQI', footer)
+    if opcode != 0x02:
+        return
+    end = summary_start if summary_start else size - 8 - 29
+    stream.seek(end - 13)
+    record = stream.read(13)
+    if len(record) != 13 or record[0] != 0x0F:
+        return
+    (stored,) = struct.unpack_from('<I', record, 9)
+    if not stored:
+        return
+    stream.seek(0)
+    crc, left = 0, end - 13
+    while left > 0:
+        block = stream.read(min(left, 1 << 22))
+        if not block:
+            break
+        crc = zlib.crc32(block, crc)
+        left -= len(block)
+    if crc != stored:
+        raise BagError(f'{path}: the data section fails its CRC check (stored {stored:#010x}, '
+                       f'computed {crc:#010x}): the bag is corrupt', kind='corrupt')
+
+
+def _chunk_messages(record: bytes, channels: dict[int, tuple[str, str]], *,
+                    where: tuple[Path, int] = (Path(), 0)) -> Iterator[BagMessage]:
     """Messages of one chunk record, parsed with ``struct`` (about 5x the library's rate).
 
     The record layout is the MCAP spec's; a record whose lengths do not add up raises
-    ``ValueError`` so the caller reports the file as corrupt.
+    ``ValueError`` so the caller reports the file as corrupt; records that do not match the
+    chunk's CRC (when stored, nonzero) raise ``CorruptChunkError`` naming ``where``.
     """
     view = memoryview(record)
     opcode, _length = RECORD_HEADER.unpack_from(view, 0)
     if opcode != 0x06:
         raise ValueError(f'chunk index points at opcode {opcode:#x}, not a chunk')
-    _start, _end, uncompressed_size, _crc = _CHUNK_FIXED.unpack_from(view, 9)
+    _start, _end, uncompressed_size, stored_crc = _CHUNK_FIXED.unpack_from(view, 9)
     pos = 9 + _CHUNK_FIXED.size
     (name_length,) = struct.unpack_from('<I', view, pos)
     compression = bytes(view[pos + 4:pos + 4 + name_length]).decode()
@@ -397,6 +460,10 @@ def _chunk_messages(record: bytes,
         raise ValueError('chunk shorter than its declared length')
     if compression:
         data = memoryview(_decompress(compression, bytes(data), uncompressed_size))
+    if stored_crc:
+        computed = zlib.crc32(data)
+        if computed != stored_crc:
+            raise CorruptChunkError(where[0], where[1], stored_crc, computed)
     size = len(data)
     pos = 0
     header = RECORD_HEADER.unpack_from

@@ -12,12 +12,14 @@ from __future__ import annotations
 
 import itertools
 import struct
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 
+from ginko_bag.errors import CorruptChunkError
 from ginko_lab.errors import LabError
 from ginko_lab.topics import (CONFIGURATION_TOPIC, EXECUTED_ACTION_TOPIC, PARAMETERS_TOPIC,
                               RELEARNS_TOPIC, STATUS_TOPIC, TYPES)
@@ -146,6 +148,11 @@ class OpenBag:
     @property
     def truncated(self) -> bool:
         return not self.complete
+
+    @property
+    def corrupt_chunks(self) -> int:
+        """Chunks skipped under salvage because their CRC did not match."""
+        return self._reader.corrupt_chunks if self._reader is not None else 0
 
     @property
     def reader(self) -> Any:
@@ -283,8 +290,14 @@ def read_columns(bag: OpenBag, topics: Sequence[str]) -> Optional[dict[str, Topi
                         return None
                     stream.seek(index.chunk_start_offset)
                     data = stream.read(index.chunk_length + index.message_index_length)
-                    if not _read_chunk(data, index, wanted, channels, found, counted, heads,
-                                       base):
+                    try:
+                        readable = _read_chunk(data, index, wanted, channels, found, counted,
+                                               heads, base, state.path)
+                    except CorruptChunkError:
+                        if bag.salvage:  # BagReader skips and counts it
+                            return None
+                        raise
+                    if not readable:
                         return None
                     base += 1 << 40
             if counted != expected:
@@ -297,8 +310,12 @@ def read_columns(bag: OpenBag, topics: Sequence[str]) -> Optional[dict[str, Topi
 
 def _read_chunk(data: bytes, index: Any, wanted: Sequence[int], channels: Mapping[int, str],
                 found: dict[str, tuple[list[Any], list[Any], list[Any]]], counted: dict[int, int],
-                heads: np.ndarray, base: int) -> bool:
-    """One chunk's messages of the wanted channels into ``found``; False: not readable so."""
+                heads: np.ndarray, base: int, path: Path) -> bool:
+    """One chunk's messages of the wanted channels into ``found``; False: not readable so.
+
+    Raises:
+        CorruptChunkError: the chunk's records do not match its stored CRC.
+    """
     pos = 9 + _CHUNK_FIXED.size
     (name_length,) = struct.unpack_from('<I', data, pos)
     pos += 4 + name_length
@@ -306,6 +323,9 @@ def _read_chunk(data: bytes, index: Any, wanted: Sequence[int], channels: Mappin
     records = data[pos + 8:pos + 8 + records_length]
     if len(records) != records_length:
         return False
+    stored = _CHUNK_FIXED.unpack_from(data, 9)[3]
+    if stored and zlib.crc32(records) != stored:
+        raise CorruptChunkError(path, index.chunk_start_offset, stored, zlib.crc32(records))
     raw = np.frombuffer(records, dtype=np.uint8)
     for cid in wanted:
         at = index.message_index_offsets[cid] - index.chunk_start_offset

@@ -206,13 +206,16 @@ def summary_dict(bag: Path, result: Any, opened: OpenBag, fast: bool, obstacles:
     online = result.online
     parameters = dict(result.parameters)
     return {
-        'bag': str(bag), 'truncated': opened.truncated, 'messages': result.messages,
+        'bag': str(bag), 'truncated': opened.truncated, 'corrupt_chunks': opened.corrupt_chunks,
+        'messages': result.messages,
         'experiences': result.experiences,
         'regions': {a: memory.n_regions(a) for a in memory.actions},
         'regions_total': memory.n_regions(), 'misclassifications': memory.misclassifications,
         'repartitions': memory.repartitions, 'relearns_applied': result.relearns_applied,
         'relearns_skipped': result.relearns_skipped, 'dropped': result.dropped,
-        'rejected': result.rejected, 'ignored_configurations': result.ignored_configurations,
+        'rejected': result.rejected, 'refusals': dict(result.refusals),
+        'steps_unseen': result.steps_unseen, 'gaps': result.gaps,
+        'ignored_configurations': result.ignored_configurations,
         'failed_actions': result.failed_actions,
         'parameters': parameters, 'parameters_source': result.parameters_source,
         'overrides': dict(result.overrides), 'strategy_at_end': result.strategy,

@@ -25,7 +25,7 @@ from ginko_lab.topics import (CONFIGURATION_TOPIC, EXECUTED_ACTION_TOPIC, PARAME
 from ginko_learner.initial_model import default_initial_model_path
 from ginko_learner.parameters import DEFAULTS
 
-__all__ = ['JOURNAL', 'RUN_BAG', 'Run', 'bag_entries', 'load_run', 'resolve_bag']
+__all__ = ['JOURNAL', 'RUN_BAG', 'Run', 'bag_entries', 'gap_note', 'load_run', 'resolve_bag']
 
 JOURNAL = Path('memory') / 'experiences.jsonl'
 RUN_BAG = 'bag'
@@ -128,6 +128,19 @@ def bag_entries(bag: OpenBag, sensor_names: Optional[Sequence[str]] = None) -> l
     return entries
 
 
+def gap_note(entries: Sequence[Any], what: str) -> str:
+    """'<what> has gaps: ...' when the experiences' step numbers skip steps, else ''."""
+    from ginko_ros.streams import StepGaps
+
+    gaps = StepGaps()
+    for entry in entries:
+        if not isinstance(entry, dict):
+            gaps.see(entry.step)
+    if not gaps.unseen:
+        return ''
+    return f'{what} has gaps: {gaps.unseen} steps missing, in {gaps.gaps} gaps'
+
+
 def load_run(path: Path) -> Run:
     """A run from a run folder or a bag (see the module docstring).
 
@@ -180,10 +193,16 @@ def load_run(path: Path) -> Run:
             bag = open_bag(bag_path, salvage=True)  # says what is wrong with it
         entries = bag_entries(bag, params.get('sensor_names'))
         kind = 'bag'
+        if bag.corrupt_chunks:
+            notes.append(f'{bag.path}: {bag.corrupt_chunks} corrupt chunks skipped (their CRC '
+                         'did not match)')
     else:
         raise LabError(f'{folder}: no journal ({JOURNAL}) and no bag to read experiences from')
     if not any(not isinstance(e, dict) for e in entries):
         raise LabError(f'{folder}: the run holds no experiences')
+    note = gap_note(entries, 'the bag' if kind == 'bag' else 'the learner\'s journal')
+    if note:
+        notes.append(note)
     world = str(sim.get('world') or (summary or {}).get('world') or 'default')
     sim_seed = int(sim.get('seed', 0) or 0)
     seed: Any = (summary or {}).get('seed', sim_seed)

@@ -1,4 +1,5 @@
-"""`scripts/ginko bag info|repair PATH`: what `ros2 bag info` prints; mending killed recordings.
+"""`scripts/ginko bag info|check|repair PATH`: what `ros2 bag info` prints; CRC checks; mending
+killed recordings.
 
 Both work without ROS (ginko_bag reads MCAP with the `mcap` library). PATH is a bag folder, an
 `.mcap` file, or a run folder of `scripts/ginko up`/`run` holding `bag/`. Every bad bag
@@ -28,6 +29,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                             'duration, start, end, messages, topics with types and counts')
     info.add_argument('path', type=Path, metavar='PATH',
                       help='a bag folder, an .mcap file or a run folder')
+    check = verbs.add_parser('check', help='read every message and check every chunk\'s CRC '
+                             '(and the data section\'s, where stored)')
+    check.add_argument('path', type=Path, metavar='PATH',
+                       help='a bag folder, an .mcap file or a run folder')
+    check.add_argument('--salvage', action='store_true',
+                       help='skip and count corrupt chunks (and read truncated files) '
+                       'instead of failing at the first')
     repair = verbs.add_parser('repair', help='turn what a killed recorder left into a '
                               'complete bag (footer, summary, metadata.yaml)')
     repair.add_argument('path', type=Path, metavar='PATH',
@@ -48,11 +56,24 @@ def run(args: argparse.Namespace) -> int:
             from ginko_bag.info import bag_info, format_info
             print(format_info(bag_info(bag)), end='')
             return 0
+        if args.verb == 'check':
+            return _check(bag, args.salvage)
         return _repair(bag, args.out, args.keep_original)
     except BagError as err:
         raise CommandError(str(err)) from err
     except OSError as err:
         raise CommandError(f'{bag}: {err.strerror or err}') from err
+
+
+def _check(bag: Path, salvage: bool) -> int:
+    from ginko_bag.reader import BagReader
+
+    reader = BagReader(bag, salvage=salvage)
+    count = sum(1 for _ in reader.messages())
+    print(f'{bag}: {count} messages read, every chunk CRC checked; '
+          f'{reader.corrupt_chunks} corrupt chunks'
+          + (f' skipped at {reader.corrupt_chunk_offsets}' if reader.corrupt_chunks else ''))
+    return 0
 
 
 def _repair(bag: Path, out: Path | None, keep_original: bool) -> int:

@@ -82,9 +82,16 @@ def _report(bag: Path, out: Path, result: Any, summary: Mapping[str, Any], pictu
     notes = [f'{n} {what}' for n, what in (
         (result.relearns_skipped, 'relearn requests past the readable stream skipped'),
         (result.dropped, 'unpaired messages dropped'),
-        (result.rejected, 'experiences refused (bad values or unknown action)'),
+        (result.rejected, 'experiences refused (' + ', '.join(
+            f'{k} {n}' for k, n in result.refusals.items()) + ')'),
         (result.ignored_configurations, 'configurations with other sensors ignored'),
         (result.failed_actions, 'failed actions skipped')) if n]
+    if result.steps_unseen:
+        notes.append(f'the bag has gaps: {result.steps_unseen} steps never recorded, in '
+                     f'{result.gaps} gaps')
+    if summary['corrupt_chunks']:
+        notes.append(f"{summary['corrupt_chunks']} corrupt chunks skipped (their CRC did not "
+                     'match; --salvage)')
     if summary['truncated']:
         notes.append('bag truncated: relearned its complete chunks only (--salvage)')
     online = result.online
