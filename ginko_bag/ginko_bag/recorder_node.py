@@ -40,6 +40,10 @@ time the sender's source timestamp. The spin loop pauses ``batch_period`` betwee
 each callback takes its subscription's whole queue, so at 1 kHz the recorder wakes ~200 times a
 second instead of 1000. On SIGINT/SIGTERM it first records what is already queued.
 
+Steps never recorded are counted too: the step numbers of successful ``/ginko/executed_action``
+messages run on by one (``ginko_ros.streams.StepGaps``), so a jump is that many steps the bag
+will not hold (``steps_unseen`` and ``step_gaps`` in the status, a line in the log).
+
 Every failure is counted and reported: on the latched status topic ``/ginko/recorder/status``
 (``std_msgs/String`` JSON, see ``status.RecorderStatus``), in the log, and in the final summary
 line. SIGINT and SIGTERM close the bag (``metadata.yaml`` written) and
@@ -75,7 +79,10 @@ from ginko_bag.schemas import message_definition
 from ginko_bag.status import STATUS_TOPIC, RecorderStatus, TopicStatus
 from ginko_bag.writer import DEFAULT_CHUNK_SIZE, BagWriter
 from ginko_ros import qos
+from ginko_ros.cdr import CdrError, decode_executed
+from ginko_ros.streams import StepGaps
 
+EXECUTED_ACTION_TOPIC = '/ginko/executed_action'
 NODE_NAME = 'ginko_recorder'
 _MAX_FAILURES = 100  # failure lines kept for the status (counts are never capped)
 
@@ -126,6 +133,7 @@ class RecorderNode(Node):
         self._failures: list[str] = []
         self._failure_count = 0
         self._failed_writes = 0
+        self._steps = StepGaps()  # steps of /ginko/executed_action never recorded
         self._closed = False
         self._draining = False
         self._sim_time = bool(self.get_parameter('use_sim_time').value)
@@ -288,6 +296,7 @@ class RecorderNode(Node):
         """
         write = self._writer.write
         name = topic.name
+        executed = name.endswith(EXECUTED_ACTION_TOPIC)  # in the graph's namespace too
         clock = self.get_clock()
         sim_time = self._sim_time
 
@@ -313,6 +322,8 @@ class RecorderNode(Node):
                 self._on_write_error(topic, err)
                 return
             topic.recorded += 1
+            if executed:
+                self._see_step(data)
 
         def on_message(data: bytes, info: dict[str, Any]) -> None:
             record(data, info)
@@ -328,6 +339,19 @@ class RecorderNode(Node):
                 record(*taken)
 
         return on_message
+
+    def _see_step(self, data: bytes) -> None:
+        try:
+            executed = decode_executed(data)
+        except CdrError:
+            return  # recorded as it came; the learner and relearn say what is wrong with it
+        if not executed.success:
+            return
+        missing = self._steps.see(executed.step)
+        if missing:
+            self._fail(f'{EXECUTED_ACTION_TOPIC}: {missing} step(s) before step '
+                       f'{executed.step} never reached the recorder ({self._steps.unseen} '
+                       f'in {self._steps.gaps} gaps so far)')
 
     def _on_gap(self, topic: _Topic, missing: int) -> None:
         topic.lost += missing
@@ -377,6 +401,8 @@ class RecorderNode(Node):
             pending=0 if self._closed else self._writer.pending_messages,
             topics=topics,
             failures=tuple(self._failures),
+            steps_unseen=self._steps.unseen,
+            step_gaps=self._steps.gaps,
         )
 
     def _publish_status(self) -> None:
@@ -391,6 +417,7 @@ class RecorderNode(Node):
                                 if t.republished)
         return (f'{status.state} {status.output}: recorded {status.recorded} messages on '
                 f'{len(status.topics)} topics ({per_topic}); lost {status.lost}; '
+                f'{status.steps_unseen} steps never recorded; '
                 f'{self._failure_count} failure(s)'
                 + (f'; idle republishes not written ({republished})' if republished else ''))
 

@@ -47,6 +47,8 @@ class RecorderStatus:
         pending: Messages in the chunk not yet on disk.
         topics: Per-topic figures.
         failures: One line per problem (unknown type, incompatible QoS, write error...).
+        steps_unseen: Executor steps never recorded (gaps in /ginko/executed_action's steps).
+        step_gaps: How many such gaps.
     """
 
     output: str
@@ -57,6 +59,8 @@ class RecorderStatus:
     pending: int = 0
     topics: tuple[TopicStatus, ...] = ()
     failures: tuple[str, ...] = field(default_factory=tuple)
+    steps_unseen: int = 0
+    step_gaps: int = 0
 
     def to_json(self) -> str:
         """Compact JSON, topics as a list in recording order."""

@@ -24,6 +24,10 @@ In lock-step mode a command that repeats its source's last one (same nonzero ``i
 ``header.stamp``) is a resend after a lost answer: its ExecutedAction is published again and
 nothing moves. Commands with ``id`` 0 (e.g. from ``ros2 topic pub``) always execute.
 
+Bounded against hostile peers (issue 17): at most ``max_command_rate`` commands a second
+(``ginko_sim.rate_limit``; more are answered success=false), actions and sources of at most
+``MAX_NAME_LENGTH`` characters, and the last answers of the ``MAX_SOURCES`` most recent sources.
+
 With ``standard_interfaces`` the node is a plain ROS mobile base instead (/odom, /scan, /tf,
 /clock out, /cmd_vel in: ``ginko_sim.standard_interfaces``) and offers none of the above but
 the markers; GINKO then runs on it through a robot file and ``ginko_adapter``.
@@ -35,6 +39,7 @@ from __future__ import annotations
 import os
 import sys
 import time
+from collections import OrderedDict
 from typing import Any, Sequence
 
 import rclpy
@@ -58,6 +63,7 @@ from ginko_sim import conversions
 from ginko_sim.errors import (GinkoSimError, InvalidConfigurationError, InvalidSettingError,
                               UndefinedActionError)
 from ginko_sim.physics import Simulator
+from ginko_sim.rate_limit import TokenBucket
 from ginko_sim.standard_interfaces import StandardInterfaces
 from ginko_sim.world import load_world, resolve_world
 
@@ -72,6 +78,11 @@ GET_WORLD_SERVICE = 'ginko/sim/get_world'
 EXECUTE_SERVICE = 'ginko/sim/execute'
 MODES = ('lockstep', 'realtime')
 MAX_EXECUTE_REPEAT = 100_000
+#: Bounds on what a peer can make the node hold or echo (issue 17): the longest command
+#: ``source`` and ``action`` taken (longer ones are refused, echoed cut), and the sources whose
+#: last answer is kept for resends (the least recently used is forgotten first).
+MAX_NAME_LENGTH = 256
+MAX_SOURCES = 1024
 EXIT_CONFIG_ERROR = 2
 
 
@@ -118,6 +129,14 @@ PARAMETERS: dict[str, tuple[Any, ParameterDescriptor]] = {
         'While no step happens for this many s, publish the last configuration again, byte for '
         'byte (same stamp, step and episode: the current state, never a step), so that '
         '`ros2 topic echo` shows it on an idle graph; 0: never.', floating=(0.0, 3600.0))),
+    'max_command_rate': (3000.0, _descriptor(
+        'Commands per second the simulator executes at most (a token bucket of '
+        'command_burst); more are answered success=false and nothing moves. The graph runs '
+        'at ~2,300 steps/s, so this binds only under a flood; 0 disables it.',
+        floating=(0.0, 1e6))),
+    'command_burst': (1000, _descriptor(
+        'Commands executed at once above max_command_rate before the limit binds.',
+        integer=(1, 1_000_000))),
     'standard_interfaces': (False, _descriptor(
         'Speak the interfaces of a ROS mobile base instead of GINKO\'s lock-step ones: /odom, '
         '/scan, /tf, /clock out, /cmd_vel in (ginko_sim.standard_interfaces); GINKO then runs '
@@ -162,9 +181,13 @@ class SimNode(Node):
         self._step = 0
         self._episode = params['first_episode']
         self._held: tuple[int, str, int, str] | None = None  # realtime: index, name, id, source
-        # Lock-step: the last command of each source and what answered it, so that a resend
-        # (same nonzero id and stamp, after a lost answer) is answered again, not executed again.
-        self._answered: dict[str, tuple[tuple[int, int, int], tuple]] = {}
+        # Lock-step: the last command of each source (the MAX_SOURCES most recent) and what
+        # answered it, so that a resend (same nonzero id and stamp, after a lost answer) is
+        # answered again, not executed again.
+        self._answered: OrderedDict[str, tuple[tuple[int, int, int], tuple]] = OrderedDict()
+        self._commands = TokenBucket(rate=params['max_command_rate'],
+                                     burst=params['command_burst'])
+        self._clock = self.get_clock()
         # The two stream messages go out as CDR bytes made here (ginko_ros.cdr): rclpy's
         # conversion of a Python message costs as much again as the publish itself.
         self._config_cdr = cdr.ConfigurationEncoder(self._names, self._frame_id)
@@ -258,6 +281,11 @@ class SimNode(Node):
     def _on_command(self, msg: cdr.CommandFields) -> None:
         """An ActionCommand: one step now (lock-step) or the new held action (real-time)."""
         action = msg.action
+        if len(action) > MAX_NAME_LENGTH or len(msg.source) > MAX_NAME_LENGTH:
+            self._reject(action[:MAX_NAME_LENGTH], msg.id, msg.source[:MAX_NAME_LENGTH],
+                         f'action of {len(action)} and source of {len(msg.source)} characters:'
+                         f' at most {MAX_NAME_LENGTH} each')
+            return
         index = self._action_index.get(action)
         if index is None:
             if action == '' and self._mode == 'realtime':
@@ -273,6 +301,9 @@ class SimNode(Node):
             return
         if msg.id and self._answer_again(msg):
             return
+        if not self._commands.take(time.monotonic()):
+            self._reject(action, msg.id, msg.source, self._rate_message())
+            return  # not remembered: its resend may run once the rate allows
         self._execute(index, action, msg.id, msg.source)
         if msg.id:
             self._remember_answer(msg)
@@ -289,7 +320,11 @@ class SimNode(Node):
         return True
 
     def _remember_answer(self, msg: cdr.CommandFields) -> None:
-        self._answered[msg.source] = ((msg.id, msg.sec, msg.nanosec), self._last_executed)
+        answered = self._answered
+        answered[msg.source] = ((msg.id, msg.sec, msg.nanosec), self._last_executed)
+        answered.move_to_end(msg.source)
+        if len(answered) > MAX_SOURCES:
+            answered.popitem(last=False)
 
     def _publish_executed(self, *, step: int, episode: int, action: str, command_id: int,
                           source: str, success: bool, message: str, nanoseconds: int) -> None:
@@ -357,9 +392,15 @@ class SimNode(Node):
         if action == '':
             return (f'empty action: lock-step mode needs one of '
                     f'{list(self._world.action_names)}')
+        shown = repr(action[:MAX_NAME_LENGTH]) + ('...' if len(action) > MAX_NAME_LENGTH else '')
         return str(UndefinedActionError(
-            f'unknown action {action!r}; world {self._world.name!r} has '
+            f'unknown action {shown}; world {self._world.name!r} has '
             f'{list(self._world.action_names)}'))
+
+    def _rate_message(self) -> str:
+        bucket = self._commands
+        return (f'rate limit: at most {bucket.rate:g} commands/s (burst {bucket.burst}); '
+                f'not executed ({bucket.refused} refused so far), send it again')
 
     def _reject(self, action: str, command_id: int, source: str, message: str) -> None:
         """Answer a bad command with success=false; nothing moves and no configuration follows."""
@@ -382,7 +423,8 @@ class SimNode(Node):
         try:
             self._sim.reset(target)
         except InvalidConfigurationError as err:
-            self.get_logger().warning(f'rejected reset to {target}: {err}')
+            self.get_logger().warning(f'rejected reset to {str(target)[:200]}: '
+                                      f'{str(err)[:300]}', throttle_duration_sec=1.0)
             response.success = False
             response.message = str(err)
             response.configuration = self._current_configuration(

@@ -242,3 +242,30 @@ def test_recorder_restarted_with_append_continues_the_killed_bag(
     assert 100 <= resumed < last
     assert steps == list(range(saved)) + list(range(resumed, last))
     assert metadata.topic(CONFIG_TOPIC).message_count == len(steps)
+
+
+def test_steps_that_never_reached_the_recorder_are_counted_and_logged(
+        graph: Any, start_recorder: Callable[..., Any]) -> None:
+    """Issue 17 item 3: a jump in the executed actions' step numbers is that many steps the bag
+    will not hold; the status, the log and the summary line say so."""
+    from rclpy.qos import QoSProfile
+
+    from ginko_msgs.msg import ExecutedAction
+
+    statuses = _watch_status(graph)
+    recorder = start_recorder()
+    publisher = graph.node.create_publisher(ExecutedAction, '/ginko/executed_action',
+                                            QoSProfile(depth=1000))
+    graph.spin_until(lambda: publisher.get_subscription_count() > 0, 15, 'the recorder')
+    graph.spin_until(lambda: False, 0.5)
+    for step, success in ((1, True), (2, True), (2, False), (6, True), (6, True), (7, True),
+                          (10, True), (0, True), (1, True)):  # 0, 1: a restarted simulator
+        publisher.publish(ExecutedAction(step=step, action='move_up', success=success))
+    graph.spin_until(lambda: _recorded(statuses, '/ginko/executed_action') == 9, 15,
+                     'nine actions recorded')
+    graph.spin_until(lambda: statuses[-1].steps_unseen == 3 + 2, 15, 'the gaps counted')
+    assert statuses[-1].step_gaps == 2
+    assert recorder.stop() == 0
+    text = recorder.output_text()
+    assert '3 step(s) before step 6 never reached the recorder' in text
+    assert '5 steps never recorded' in text

@@ -89,7 +89,7 @@ rclpy.shutdown()
         for f in fields(table):
             value, description, ranges = declared[f.name]
             default = str(default_initial_model_path()) if f.name == 'initial_model' \
-                else f.default
+                else list(f.default) if isinstance(f.default, tuple) else f.default
             assert value == default, f.name
             assert description == f.metadata['description'], f.name
             expected = f.metadata['integer_range'] or f.metadata['floating_point_range']
