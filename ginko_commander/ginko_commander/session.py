@@ -2,7 +2,8 @@
 
 The Python orchestration the users asked for (launch is not on PyPI): it starts every node as
 its own process with one params file, waits until every service answers, restarts a node that
-dies (the learner restores its journal), and stops everything cleanly, recorder last.
+dies or hangs (the learner restores its journal; ``liveness``), and stops everything cleanly,
+recorder last.
 
 >>> with GinkoSession(out='runs/demo') as session:   # doctest: +SKIP
 ...     print(session.domain)
@@ -21,6 +22,7 @@ from pathlib import Path
 from typing import IO, Optional, Sequence
 
 from ginko_commander.errors import SessionError
+from ginko_commander.liveness import ParameterProbe, Watchdog, process_state
 
 SERVICES = ('/ginko/sim/get_world', '/ginko/sim/reset', '/ginko/classify', '/ginko/get_model',
             '/ginko/relearn', '/ginko/plan')
@@ -86,6 +88,7 @@ class NodeProcess:
     parameters: dict = field(default_factory=dict)
     process: Optional[subprocess.Popen] = None
     restarts: int = 0
+    hung: int = 0  # times it stopped answering and was killed to be restarted
     log: Optional[IO[str]] = None
     started_at: float = 0.0
 
@@ -231,6 +234,8 @@ class GinkoSession:
         self.python = python
         self.restart = restart
         self.max_restarts = max_restarts
+        self.watchdog = Watchdog()
+        self._liveliness: Optional[ParameterProbe] = None  # made once the graph is up
         overrides = {k: dict(v) for k, v in (overrides or {}).items()}
         if world:
             overrides.setdefault('ginko_sim', {})['world'] = world
@@ -378,6 +383,8 @@ class GinkoSession:
                                         start_new_session=True,
                                         preexec_fn=self.preexec_fn(node.name))
         node.started_at = time.monotonic()
+        if self._liveliness is not None:
+            self._liveliness.start(node.name)
 
     def wait_ready(self, timeout: float) -> float:
         """Block until every service and the navigation action answer; return seconds taken."""
@@ -412,9 +419,41 @@ class GinkoSession:
             probe.close()
         return time.monotonic() - start
 
-    def supervise(self) -> list[str]:
-        """Restart every node that died; return what was done (one line each)."""
+    def _kill_hung(self) -> list[str]:
+        """SIGKILL every node that stopped answering (``ginko_commander.liveness``), so that
+        it is restarted as a dead one is."""
         done = []
+        now = time.monotonic()
+        if self._liveliness is None and self.domain is not None:
+            self._liveliness = ParameterProbe(self.domain)
+        for node in self.nodes:
+            if not node.alive():
+                continue
+            silent = self._liveliness.silent_for(node.name, now) if self._liveliness else 0.0
+            why = self.watchdog.verdict(node.name, process_state(node.process.pid), now=now,
+                                        silent_for=silent)
+            if not why:
+                continue
+            if not self.restart or node.restarts >= self.max_restarts:
+                line = f'{node.name} stopped answering; not restarted'
+                if line not in self.events:
+                    done.append(f'{line}: {why}')
+                    self.events.append(line)
+                continue
+            node.hung += 1
+            node.process.kill()  # a stopped process dies of SIGKILL too
+            node.process.wait()
+            self.watchdog.forget(node.name)
+            line = f'{node.name} (pid {node.process.pid}) stopped answering: {why}; killed'
+            done.append(line)
+            self.events.append(line)
+        if done:
+            self._write_session_file()  # noticed now; the restart follows in supervise
+        return done
+
+    def supervise(self) -> list[str]:
+        """Restart every node that died or hung; return what was done (one line each)."""
+        done = self._kill_hung()
         for node in self.nodes:
             if node.process is None or node.alive():
                 continue
@@ -478,6 +517,9 @@ class GinkoSession:
                 except subprocess.TimeoutExpired:
                     node.process.kill()
                     node.process.wait()
+        if self._liveliness is not None:
+            self._liveliness.close()
+            self._liveliness = None
         for node in self.nodes:
             if node.log is not None:
                 node.log.close()
@@ -493,7 +535,8 @@ class GinkoSession:
                 'cpu_affinity': self.cpu_affinity, 'foxglove': self.foxglove,
                 'robot': self.robot_run.session_info() if self.robot_run else None,
                 'nodes': {n.name: {'pid': n.process.pid if n.process else None,
-                                   'restarts': n.restarts, 'parameters': n.parameters,
+                                   'restarts': n.restarts, 'hung': n.hung,
+                                   'parameters': n.parameters,
                                    'cpus': sorted(c) if (c := self.cpus_for(n.name)) is not None
                                    else None}
                           for n in self.nodes},
