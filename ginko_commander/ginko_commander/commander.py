@@ -29,6 +29,13 @@ from ginko_ros import qos
 from ginko_ros.calls import call_again, spinning
 
 
+#: The services a commander calls, by its name for them (relative: in the graph's namespace).
+CLIENTS = {'plan': (Plan, 'ginko/plan'), 'classify': (Classify, 'ginko/classify'),
+           'get_model': (GetModel, 'ginko/get_model'), 'relearn': (Relearn, 'ginko/relearn'),
+           'reset': (Reset, 'ginko/sim/reset'), 'get_world': (GetWorld, 'ginko/sim/get_world'),
+           'execute': (ExecuteAction, 'ginko/sim/execute')}
+
+
 class GinkoCommander:
     """A client of a running GINKO graph.
 
@@ -51,15 +58,9 @@ class GinkoCommander:
                                       namespace=namespace or None)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self._clients = {
-            'plan': self.node.create_client(Plan, 'ginko/plan'),
-            'classify': self.node.create_client(Classify, 'ginko/classify'),
-            'get_model': self.node.create_client(GetModel, 'ginko/get_model'),
-            'relearn': self.node.create_client(Relearn, 'ginko/relearn'),
-            'reset': self.node.create_client(Reset, 'ginko/sim/reset'),
-            'get_world': self.node.create_client(GetWorld, 'ginko/sim/get_world'),
-            'execute': self.node.create_client(ExecuteAction, 'ginko/sim/execute'),
-        }
+        deep = qos.SERVICE_CLIENT  # many may share a service with this client
+        self._clients = {name: self.node.create_client(kind, service, qos_profile=deep)
+                         for name, (kind, service) in CLIENTS.items()}
         self._navigate = ActionClient(self.node, NavigateToRegion, 'ginko/navigate')
         self._learner_status: Optional[LearnerStatus] = None
         self.node.create_subscription(LearnerStatus, 'ginko/learner/status',

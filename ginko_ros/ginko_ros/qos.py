@@ -12,7 +12,7 @@ from __future__ import annotations
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 __all__ = ['EVENTS', 'LATCHED', 'LEARNER_STREAM', 'LINK_STREAM', 'PLAN_SERVICE', 'RELEARNS',
-           'STATUS', 'STREAM', 'latched', 'reliable']
+           'SERVICE_CLIENT', 'STATUS', 'STREAM', 'latched', 'reliable']
 
 
 def reliable(depth: int) -> QoSProfile:
@@ -55,3 +55,9 @@ PLAN_SERVICE = reliable(1000)
 """``/ginko/plan``, which serves many clients at once: with the services default (keep last
 10) Fast DDS drops requests and answers once more than ten are queued (50 concurrent clients
 lost 4 %)."""
+
+SERVICE_CLIENT = reliable(1000)
+"""Clients we control (``GinkoCommander``, ``scripts/ginko plan``): with Fast DDS every client of
+a service receives every answer and keeps its own when it takes them, so a client with the
+services default (keep last 10) among many busy ones loses its answer to the others' (50 plain
+clients of /ginko/plan at once: figures in docs/reliability.md)."""
