@@ -11,11 +11,16 @@
 3. Node deaths: restarts that bad inputs caused (the fault phase's own kills not counted).
 4. Recording: ``bench/recorder.py``'s live stream (``--rate`` Hz for ``--seconds`` s) into a
    recorder process: published vs recorded.
+5. Hostile peers (``bench/reliability_hostile.py``): fake steps beside the simulator, a command
+   flood with distinct sources (node RSS, unreported gaps), flipped bits in a bag's chunks, and
+   SIGSTOP of every node in turn.
 
 Prints a table; the last line is one JSON object with ``bad_inputs_tried``,
 ``bad_inputs_answered``, ``node_deaths``, ``faults_injected``, ``faults_survived``,
 ``experiences_acknowledged``, ``experiences_restored``, ``messages_published``,
-``messages_recorded``.
+``messages_recorded``, ``false_experiences_learned``, ``max_node_rss_mb``, ``gaps_unreported``,
+``corrupt_chunks_detected`` (of ``corrupt_chunks_injected``) and ``hung_nodes_restarted`` (of
+``hung_nodes_injected``).
 
 Usage: ``python bench/reliability.py [--fuzz 10000] [--seconds 60] [--domain 206]`` in the
 project's environment (``eval "$(scripts/ginko env)"``).
@@ -46,6 +51,8 @@ def _parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument('--seconds', type=float, default=60.0,
                         help='duration of the recorded 1 kHz stream (default 60)')
     parser.add_argument('--rate', type=float, default=1000.0, help='stream rate in Hz')
+    parser.add_argument('--flood-seconds', type=float, default=10.0,
+                        help='duration of the command flood (default 10)')
     parser.add_argument('--domain', type=int, default=206,
                         help='ROS_DOMAIN_ID of the graph; the stream uses the next one')
     args = parser.parse_args(argv)
@@ -176,6 +183,7 @@ def faults(up: Up, domain: int) -> dict:
 def main(argv: list[str] | None = None) -> int:
     args = _parse_args(argv)
     sys.path.insert(0, str(HERE))
+    import reliability_hostile  # bench/reliability_hostile.py: issue 17's phases
     with tempfile.TemporaryDirectory(prefix='ginko-reliability-') as tmp:
         work = Path(tmp)
         up = Up(args.domain, work / 'run')
@@ -184,6 +192,10 @@ def main(argv: list[str] | None = None) -> int:
             bad = bad_inputs(args.domain, args.fuzz)
             deaths = up.restarts()
             fault = faults(up, args.domain)
+            hostile = {**reliability_hostile.false_experiences(args.domain),
+                       **reliability_hostile.flood(up, args.domain, args.flood_seconds),
+                       **reliability_hostile.corrupt_chunks(work),
+                       **reliability_hostile.hung_nodes(up)}
         finally:
             rc = up.stop()
         import recorder  # bench/recorder.py: the same live stream measurement
@@ -198,7 +210,8 @@ def main(argv: list[str] | None = None) -> int:
         'experiences_acknowledged': fault['experiences_acknowledged'],
         'experiences_restored': fault['experiences_restored'],
         'messages_published': stream['published'], 'messages_recorded': stream['recorded'],
-        'fuzz_requests_per_s': bad['fuzz_rate'], 'up_exit_code': rc}
+        'fuzz_requests_per_s': bad['fuzz_rate'], 'up_exit_code': rc,
+        **{k: v for k, v in hostile.items() if not isinstance(v, dict)}}
     rows = [
         ('bad requests on every service and the action', bad['interface_tried'],
          bad['interface_answered'], 'answered success: false with a message'),
@@ -212,6 +225,15 @@ def main(argv: list[str] | None = None) -> int:
          fault['experiences_acknowledged'], fault['experiences_restored'], 'journal'),
         (f'{args.rate:.0f} Hz stream for {args.seconds:.0f} s: published / recorded',
          stream['published'], stream['recorded'], f'{stream["lost"]} lost'),
+        ('fake steps beside the simulator: sent / learned', hostile['false_experiences_sent'],
+         hostile['false_experiences_learned'], f'{hostile["false_experiences_refused"]} refused'),
+        (f'command flood ({hostile["flood_rate_hz"]} Hz, distinct sources): steps / unreported',
+         hostile['flood_steps'], hostile['gaps_unreported'],
+         f'max node RSS {hostile["max_node_rss_mb"]} MB {hostile["node_rss_mb"]}'),
+        ('chunks with a flipped bit: injected / detected', hostile['corrupt_chunks_injected'],
+         hostile['corrupt_chunks_detected'], 'chunk CRC'),
+        ('SIGSTOP of each node in turn: stopped / restarted', hostile['hung_nodes_injected'],
+         hostile['hung_nodes_restarted'], f'noticed after {hostile["hung_noticed_s"]} s'),
     ]
     print(f'{"what":58} {"tried":>8} {"ok":>8}  note')
     for what, a, b, note in rows:

@@ -240,12 +240,11 @@ class LearnerNode(Node):
             self._learn(self._builder.add_action(msg.episode, msg.step, msg.action))
 
     def _check_publishers(self) -> None:
-        """Trust the streams only while executors alone publish them, one endpoint each.
+        """Trust the streams only while executors alone publish them.
 
         Checked when the publisher counts change (two cheap counts per batch): a peer's
         publisher is discovered before any of its messages can arrive, so the check at each
-        batch sees it before its first message is taken. One endpoint per name and topic: a
-        peer that copies the simulator's name is a second endpoint all the same.
+        batch sees it before its first message is taken.
         """
         counts = tuple(self.count_publishers(t) for t in STREAM_TOPICS)
         if counts == self._publisher_counts:
@@ -258,10 +257,16 @@ class LearnerNode(Node):
             self._foreign = None  # undecided: experiences wait (bounded) until it is known
             return
         foreign = ''
-        if any(n not in self._executors or names.count(n) > 1
-               for names in nodes.values() for n in names):
+        if any(n not in self._executors for names in nodes.values() for n in names):
             foreign = '; '.join(f'{t} has publishers {_capped(sorted(n))}'
                                 for t, n in nodes.items())
+        elif any(names.count(n) > 1 for names in nodes.values() for n in names):
+            # Trusted all the same: a restarted executor's dead endpoints stay until the DDS
+            # lease ends (~15 s measured), and refusing meanwhile lost every step after a
+            # restart; the ledger and the limits still apply.
+            self.get_logger().warning(
+                f'an executor has two publishers on a stream ({nodes}): a restarted one whose '
+                'old endpoints have not expired yet, or a peer that took its name')
         if foreign != self._foreign:
             if foreign:
                 self.get_logger().error(
