@@ -48,7 +48,6 @@ from ginko_ros.streams import UndecodableLog, take_queued
 #: to ~40 messages at the graph's rate) took 0.7 s less CPU per 20,000-step wander than 2 ms;
 #: services wait at most this long more (acknowledgements go out every publish_period anyway).
 BATCH_PERIOD = 0.010
-STREAM_TOPICS = ('/ginko/configuration', '/ginko/executed_action')
 MAX_LOG = 300  # characters of a peer's text in one log line
 UNKNOWN_NODE = '_NODE_NAME_UNKNOWN_'  # rmw's name of a node not discovered yet
 UNDECIDED = 10_000  # experiences kept while the streams' publishers are not known yet
@@ -144,6 +143,8 @@ class LearnerNode(Node):
             self.create_subscription(ExecutedAction, 'ginko/executed_action',
                                      self._on_executed_batch, qos.LEARNER_STREAM, raw=True)]
         self._undecodable = UndecodableLog(self.get_logger(), CdrError)
+        # As resolved (in the node's namespace): what the publisher check counts and logs name.
+        self._stream_topics = tuple(s.topic_name for s in self._streams)
         self._model_pub = self.create_publisher(ModelMsg, 'ginko/model', qos.LATCHED)
         self._marker_pub = self.create_publisher(MarkerArray, 'ginko/region_markers',
                                                  qos.LATCHED)
@@ -246,12 +247,13 @@ class LearnerNode(Node):
         publisher is discovered before any of its messages can arrive, so the check at each
         batch sees it before its first message is taken.
         """
-        counts = tuple(self.count_publishers(t) for t in STREAM_TOPICS)
+        topics = self._stream_topics
+        counts = tuple(self.count_publishers(t) for t in topics)
         if counts == self._publisher_counts:
             return
         self._publisher_counts = counts
         nodes = {t: [i.node_name for i in self.get_publishers_info_by_topic(t)]
-                 for t in STREAM_TOPICS}
+                 for t in topics}
         if any(n == UNKNOWN_NODE for names in nodes.values() for n in names):
             self._publisher_counts = (-1, -1)  # ask again at the next batch or tick
             self._foreign = None  # undecided: experiences wait (bounded) until it is known
@@ -295,20 +297,21 @@ class LearnerNode(Node):
         """Whether an experience is real (ginko_learner.plausibility); refusals are counted."""
         if self._foreign is None:  # a publisher's node is not known yet: decide then
             if len(self._undecided) == UNDECIDED:
-                self._refuse(STREAM_TOPICS[1], self._undecided[0], 'publishers unknown for '
-                             f'{UNDECIDED} experiences', 'several publishers')
+                self._refuse(self._stream_topics[1], self._undecided[0],
+                             f'publishers unknown for {UNDECIDED} experiences',
+                             'several publishers')
             self._undecided.append(exp)
             return False
         if self._foreign:  # before the ledger: a peer's step from the future takes no key
-            self._refuse(STREAM_TOPICS[1], exp, self._foreign, 'several publishers')
+            self._refuse(self._stream_topics[1], exp, self._foreign, 'several publishers')
             return False
         verdict = self._ledger.admit(exp.episode, exp.step)
         if verdict is not None:
-            self._refuse(STREAM_TOPICS[1], exp, verdict, verdict)
+            self._refuse(self._stream_topics[1], exp, verdict, verdict)
             return False
         reason = refusal(exp.before, exp.after, self._limits)
         if reason is not None:
-            self._refuse(STREAM_TOPICS[0], exp, reason, reason.split(' (')[0])
+            self._refuse(self._stream_topics[0], exp, reason, reason.split(' (')[0])
             return False
         return True
 
