@@ -5,8 +5,8 @@ experiences: the paper's two repartitioning parameters (``repartitioning``: comp
 incremental; ``consistency``: active or passive checking) and its two boundary placements
 (``boundary``), and our additions: ``passive_interval`` (when passive checking repartitions:
 the paper leaves it open), ``dead_band`` (how large a change still reads as constant) and
-``max_abs_value`` and ``max_change`` (what is no plausible reading: ``ginko_learner.plausibility``).
-The
+``max_abs_value`` and ``max_change`` (what is no plausible reading:
+``ginko_learner.plausibility``). The
 ``initial_model`` is the paper's initial description of the robot's capabilities.
 :class:`NodeSettings` holds the learner node's own settings (journal, publishing).
 

@@ -3,7 +3,6 @@ item 2). The issue measured 81 -> 566 MB for 200 commands with distinct 1 MB sou
 from __future__ import annotations
 
 import subprocess
-import time
 
 from ginko_msgs.msg import ActionCommand, ExecutedAction
 
