@@ -22,6 +22,7 @@ The supervisor kills a hung node (SIGKILL) and restarts it as it restarts a dead
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 STOPPED_STATES = frozenset('Tt')
 
@@ -93,8 +94,8 @@ class ParameterProbe:
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.ask_every = ask_every
-        self._clients: dict[str, object] = {}
-        self._asked: dict[str, tuple[float, object]] = {}
+        self._clients: dict[str, Any] = {}
+        self._asked: dict[str, tuple[float, Any]] = {}
         self._answered: dict[str, float] = {}
 
     def _client(self, name: str):

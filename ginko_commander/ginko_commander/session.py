@@ -427,10 +427,11 @@ class GinkoSession:
         if self._liveliness is None and self.domain is not None:
             self._liveliness = ParameterProbe(self.domain)
         for node in self.nodes:
-            if not node.alive():
+            process = node.process
+            if process is None or not node.alive():
                 continue
             silent = self._liveliness.silent_for(node.name, now) if self._liveliness else 0.0
-            why = self.watchdog.verdict(node.name, process_state(node.process.pid), now=now,
+            why = self.watchdog.verdict(node.name, process_state(process.pid), now=now,
                                         silent_for=silent)
             if not why:
                 continue
@@ -441,10 +442,10 @@ class GinkoSession:
                     self.events.append(line)
                 continue
             node.hung += 1
-            node.process.kill()  # a stopped process dies of SIGKILL too
-            node.process.wait()
+            process.kill()  # a stopped process dies of SIGKILL too
+            process.wait()
             self.watchdog.forget(node.name)
-            line = f'{node.name} (pid {node.process.pid}) stopped answering: {why}; killed'
+            line = f'{node.name} (pid {process.pid}) stopped answering: {why}; killed'
             done.append(line)
             self.events.append(line)
         if done:

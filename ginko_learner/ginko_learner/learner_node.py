@@ -14,14 +14,14 @@ import time
 from collections import deque
 from dataclasses import fields, replace
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import rclpy
 from ginko_msgs.msg import Configuration, ExecutedAction, Experience, LearnerStatus
 from ginko_msgs.msg import Model as ModelMsg
 from ginko_msgs.srv import Classify, GetModel, GetWorld, Relearn
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy._rclpy_pybind11 import RCLError
+from rclpy._rclpy_pybind11 import RCLError  # type: ignore[import-not-found]
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import String
@@ -86,7 +86,7 @@ class LearnerNode(Node):
         super().__init__('ginko_learner')
         # Every parameter, its default, description and range from ginko_learner.parameters;
         # the initial model's default is the shipped file, resolved here.
-        defaults = {'initial_model': str(default_initial_model_path()),
+        defaults: dict[str, Any] = {'initial_model': str(default_initial_model_path()),
                     'executors': list(NodeSettings().executors)}
         for table in (LearnerParameters, NodeSettings):
             for f in fields(table):
@@ -120,7 +120,7 @@ class LearnerNode(Node):
             last=(self._last_episode, self._last_step) if restored else None)
         self._refused = {reason: 0 for reason in (*REASONS, 'several publishers')}
         self._refusal_logged: dict[str, float] = {}  # reason -> when last logged
-        self._publisher_counts = (-1, -1)
+        self._publisher_counts: tuple[int, ...] = (-1, -1)
         # Why the streams cannot be trusted now; '': executors only; None: not known yet (a
         # publisher's endpoint is discovered a moment before its node's name).
         self._foreign: str | None = None

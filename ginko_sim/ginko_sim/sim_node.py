@@ -187,7 +187,6 @@ class SimNode(Node):
         self._answered: OrderedDict[str, tuple[tuple[int, int, int], tuple]] = OrderedDict()
         self._commands = TokenBucket(rate=params['max_command_rate'],
                                      burst=params['command_burst'])
-        self._clock = self.get_clock()
         # The two stream messages go out as CDR bytes made here (ginko_ros.cdr): rclpy's
         # conversion of a Python message costs as much again as the publish itself.
         self._config_cdr = cdr.ConfigurationEncoder(self._names, self._frame_id)
