@@ -17,6 +17,8 @@ ginko_learner:
     significance: bonferroni      # bonferroni (ours) | fixed (the paper: t_alpha as given)
     t_alpha: 1.0                  # the fixed confidence factor (with significance: fixed)
     split_ranking: null_error     # null_error (ours) | dissimilarity (the paper's d)
+    max_abs_value: 1.0e+06        # larger sensor values are refused (ginko_learner/README.md)
+    max_change: 1.0e+04           # larger changes in one step are refused
     publish_period: 0.1
 ginko_planner:
   ros__parameters:

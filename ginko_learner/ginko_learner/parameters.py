@@ -4,11 +4,12 @@
 experiences: the paper's two repartitioning parameters (``repartitioning``: complete or
 incremental; ``consistency``: active or passive checking) and its two boundary placements
 (``boundary``), and our additions: ``passive_interval`` (when passive checking repartitions:
-the paper leaves it open) and ``dead_band`` (how large a change still reads as constant). PLS's
-confidence factor and ranking: ``significance`` (``bonferroni``, ours: ``t_alpha`` corrected
-for the node's comparisons; ``fixed``: the paper's fixed ``t_alpha``) and ``split_ranking``
-(``null_error``, ours; ``dissimilarity``: the paper's ``d``). The ``initial_model`` is the
-paper's initial description of the robot's capabilities.
+the paper leaves it open), ``dead_band`` (how large a change still reads as constant) and
+``max_abs_value`` and ``max_change`` (what is no plausible reading:
+``ginko_learner.plausibility``). PLS's confidence factor and ranking: ``significance``
+(``bonferroni``, ours: ``t_alpha`` corrected for the node's comparisons; ``fixed``: the paper's
+fixed ``t_alpha``) and ``split_ranking`` (``null_error``, ours; ``dissimilarity``: the paper's
+``d``). The ``initial_model`` is the paper's initial description of the robot's capabilities.
 :class:`NodeSettings` holds the learner node's own settings (journal, publishing).
 
 Everything that needs a default reads it here: ``RegionMemory``'s keyword defaults, the learner
@@ -22,7 +23,7 @@ Traceback (most recent call last):
     ...
 ginko_learner.errors.InvalidParameterError: unknown learner parameter 'boundry' (= 'liberal'); \
 expected one of ['repartitioning', 'consistency', 'boundary', 'passive_interval', 'dead_band', \
-'significance', 't_alpha', 'split_ranking', 'initial_model']
+'significance', 't_alpha', 'split_ranking', 'max_abs_value', 'max_change', 'initial_model']
 """
 from __future__ import annotations
 
@@ -34,6 +35,7 @@ from typing import Any, Mapping, Optional, Union
 import numpy as np
 
 from ginko_learner.errors import InvalidParameterError
+from ginko_learner.plausibility import Limits
 from ginko_learner.pls import BOUNDARIES, RANKINGS
 
 __all__ = ['CONSISTENCIES', 'DEFAULTS', 'IGNORED', 'REPARTITIONINGS', 'SIGNIFICANCES',
@@ -42,6 +44,8 @@ __all__ = ['CONSISTENCIES', 'DEFAULTS', 'IGNORED', 'REPARTITIONINGS', 'SIGNIFICA
 REPARTITIONINGS = ('complete', 'incremental')
 CONSISTENCIES = ('active', 'passive')
 SIGNIFICANCES = ('bonferroni', 'fixed')
+EXECUTORS = ('ginko_sim', 'ginko_adapter', 'ginko_replay')
+"""The nodes that execute steps (the simulator, a robot's adapter) or replay recorded ones."""
 IGNORED = ('sensor_names', 'use_sim_time')
 """Keys a learner's parameters may carry that decide nothing here: the sensor names that
 /ginko/learner/parameters records beside the initial model, and ROS's own ``use_sim_time``."""
@@ -86,6 +90,12 @@ class LearnerParameters:
     split_ranking: str = field(default='null_error', metadata=parameter_about(
         'how PLS ranks significant splits: null_error (ours) or dissimilarity (the paper\'s d)',
         choices=RANKINGS))
+    max_abs_value: float = field(default=1e6, metadata=parameter_about(
+        'largest magnitude of a plausible sensor value; experiences beyond it are refused',
+        floating=(1e-6, 1e300)))
+    max_change: float = field(default=1e4, metadata=parameter_about(
+        'largest plausible change of one sensor in one step; larger ones are refused',
+        floating=(1e-6, 1e300)))
     initial_model: Union[str, Mapping[str, Any]] = field(default='', metadata=parameter_about(
         'YAML file of the deliberately inadequate initial model (empty: the shipped '
         'config/initial_model.yaml); offline also the model itself, as recorded'))
@@ -107,6 +117,9 @@ class LearnerParameters:
         if isinstance(t, bool) or not isinstance(t, (int, float)) or not 0.0 <= t <= 100.0:
             raise InvalidParameterError(f't_alpha must be a number in [0, 100]; got {t!r}')
         object.__setattr__(self, 't_alpha', float(t))
+        limits = Limits(self.max_abs_value, self.max_change)  # raises for a bad one
+        object.__setattr__(self, 'max_abs_value', limits.max_abs_value)
+        object.__setattr__(self, 'max_change', limits.max_change)
         if isinstance(self.initial_model, PathLike):
             object.__setattr__(self, 'initial_model', str(self.initial_model))
         if not isinstance(self.initial_model, (str, Mapping)):
@@ -133,6 +146,10 @@ class LearnerParameters:
                 float(chosen['passive_interval']).is_integer():
             chosen['passive_interval'] = int(chosen['passive_interval'])  # 100.0 from YAML
         return cls(**chosen)
+
+    def limits(self) -> Limits:
+        """What a plausible reading is (``ginko_learner.plausibility``)."""
+        return Limits(self.max_abs_value, self.max_change)
 
     def strategy(self) -> dict[str, Any]:
         """The strategy and dead band as plain values (what a run's report shows)."""
@@ -161,6 +178,10 @@ class NodeSettings:
     publish_markers: bool = field(default=True, metadata=parameter_about(
         'publish region markers for RViz/Foxglove'))
     frame_id: str = field(default='world', metadata=parameter_about('frame of the markers'))
+    executors: tuple[str, ...] = field(default=EXECUTORS, metadata=parameter_about(
+        'names of the nodes whose /ginko/configuration and /ginko/executed_action are learned '
+        '(each with one publisher per stream); while any other node publishes on them, no '
+        'experience is learned (ginko_learner/README.md)'))
 
 
 def _dead_band(value: Any) -> Union[float, tuple[float, ...]]:
