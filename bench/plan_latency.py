@@ -30,6 +30,15 @@ are compared request by request.
 Targets (issue 9): server side (the response's ``planning_time_ms``) p50 <= 1 ms and p99 <= 5
 ms; end to end p50 within 2x of the bare round trip.
 
+``--world ranges`` (issue 19, item 7) plans on a learned six-sensor model instead: the ``ranges``
+world (x, y and the four compass ranges; every move changes three sensors) learned from its own
+initial model (``ginko_learner/config/initial_model_ranges.yaml``) over ``--steps`` wander steps;
+starts are the world's readings at random free positions, goals ``--goal-size`` boxes in x, y
+with the other bounds infinite (as a user gives them), and every fourth a box in all six sensors
+(the ranges of a random free position, plus or minus ``--goal-size``/2). The search there is the
+Python A* one (``Plan.search``: the compiled search is the two-sensor one). Targets: server p50
+<= 2 ms and p99 <= 10 ms.
+
 Usage (in the project environment, e.g. after ``eval "$(scripts/ginko env)"``):
     bench/plan_latency.py [--requests 2000] [--min-regions 500] [--domain 121] [--seed 0]
 The last line is one JSON object: server_p50_ms, server_p99_ms, e2e_p50_ms, bare_rclpy_p50_ms,
@@ -142,20 +151,20 @@ def pillars_world(pitch: float, size: float):
 
 
 def learn_model(world, min_regions: int, max_steps: int, seed: int):
-    """Wander until the memory holds ``min_regions`` regions; (memory, steps, seconds)."""
-    from ginko_learner.initial_model import load_initial_model
-    from ginko_learner.initial_model import default_initial_model_path
+    """Wander until the memory holds ``min_regions`` regions (or ``max_steps`` steps, when
+    ``min_regions`` is 0); (memory, steps, seconds)."""
+    from ginko_learner.initial_model import initial_model_path_for_world, load_initial_model
     from ginko_learner.memory import RegionMemory
     from ginko_monitor.explorer import Wanderer
     from ginko_sim.physics import Simulator
     sim = Simulator(world, seed=seed)
-    initial = load_initial_model(default_initial_model_path())
+    initial = load_initial_model(initial_model_path_for_world(world.name))
     memory = RegionMemory(initial.sensors, initial)
     wanderer = Wanderer(list(sim.action_names), seed=seed, max_hold=10)
     x = sim.configuration()
     steps = 0
     t = time.perf_counter()
-    while memory.n_regions() < min_regions:
+    while memory.n_regions() < min_regions or (not min_regions and steps < max_steps):
         if steps >= max_steps:
             raise BenchError(f'the wander learned only {memory.n_regions()} regions in '
                              f'{max_steps} steps; raise --max-steps or lower --min-regions')
@@ -198,6 +207,45 @@ def plan_requests(world, n: int, goal_size: float, seed: int) -> list:
         start = rng.uniform(lo, hi)
         out.append(Plan.Request(goal_lower=goal_lo.tolist(),
                                 goal_upper=(goal_lo + goal_size).tolist(),
+                                start=start.tolist()))
+    return out
+
+
+def sensor_requests(world, n: int, goal_size: float, seed: int) -> list:
+    """``n`` Plan requests on a world with more sensors than x, y (``ranges``): starts and the
+    six-sensor goals are the world's readings at random free positions; goals are boxes in x, y
+    (other bounds infinite), every fourth one a box in all sensors around a reading."""
+    import numpy as np
+
+    from ginko_msgs.srv import Plan
+    from ginko_sim.errors import GinkoSimError
+    from ginko_sim.physics import Simulator
+    sim = Simulator(world, seed=seed, noise_scale=0.0)
+    rng = np.random.default_rng(seed)
+    lo = np.array(world.room.lower, dtype=float)
+    hi = np.array(world.room.upper, dtype=float)
+    dim = len(sim.sensor_names)
+    x_index, y_index = sim.sensor_names.index('x'), sim.sensor_names.index('y')
+
+    def reading() -> np.ndarray:
+        while True:
+            try:
+                return sim.reset(rng.uniform(lo, hi).tolist())
+            except GinkoSimError:
+                continue  # inside an obstacle or too near a wall: draw again
+
+    out = []
+    for k in range(n):
+        start = reading()
+        if k % 4 == 3:
+            around = reading()
+            goal_lo, goal_hi = around - goal_size / 2, around + goal_size / 2
+        else:
+            corner = rng.uniform(lo, hi - goal_size)
+            goal_lo, goal_hi = np.full(dim, -np.inf), np.full(dim, np.inf)
+            goal_lo[[x_index, y_index]] = corner
+            goal_hi[[x_index, y_index]] = corner + goal_size
+        out.append(Plan.Request(goal_lower=goal_lo.tolist(), goal_upper=goal_hi.tolist(),
                                 start=start.tolist()))
     return out
 
@@ -291,10 +339,16 @@ def run(args: argparse.Namespace, processes: Processes) -> dict:
     from ginko_planner.planner_node import LATCHED_QOS
     from ginko_msgs.msg import Model as ModelMsg
 
-    world = pillars_world(args.pillars, args.pillar_size)
-    memory, steps, learn_s = learn_model(world, args.min_regions, args.max_steps, args.seed)
+    if args.world == 'pillars':
+        world = pillars_world(args.pillars, args.pillar_size)
+        memory, steps, learn_s = learn_model(world, args.min_regions, args.max_steps, args.seed)
+        requests = plan_requests(world, args.requests, args.goal_size, args.seed + 1)
+    else:
+        from ginko_sim.world import load_world
+        world = load_world(args.world)
+        memory, steps, learn_s = learn_model(world, 0, args.steps, args.seed)
+        requests = sensor_requests(world, args.requests, args.goal_size, args.seed + 1)
     msg = model_msg(memory)
-    requests = plan_requests(world, args.requests, args.goal_size, args.seed + 1)
 
     env = {**os.environ, 'ROS_DOMAIN_ID': str(args.domain), 'PYTHONUNBUFFERED': '1'}
     planner_argv = [sys.executable, '-m', 'ginko_planner.planner_node']
@@ -332,6 +386,7 @@ def run(args: argparse.Namespace, processes: Processes) -> dict:
 
         server, e2e_ms, bare_ms, overhead, mt_ms = [], [], [], [], []
         planned = optimistic = no_plan = lost = bare_lost = 0
+        search = ''  # what the planner says it runs
         trigger = Trigger.Request()
         for first in range(0, len(requests), args.block):
             processes.check()
@@ -356,6 +411,8 @@ def run(args: argparse.Namespace, processes: Processes) -> dict:
                 server.append(response.planning_time_ms)
                 if response.success:
                     planned += 1
+                    if '; search: ' in response.message:
+                        search = response.message.rsplit('; search: ', 1)[1]
                     optimistic += response.message.startswith('optimistic:')
                 else:
                     no_plan += 1
@@ -368,7 +425,7 @@ def run(args: argparse.Namespace, processes: Processes) -> dict:
     return {'world': world, 'inprocess': local, 'regions': len(msg.regions), 'wander_steps': steps,
             'learn_s': learn_s, 'cold': cold, 'bare_cold': bare_cold, 'server': server,
             'e2e': e2e_ms, 'bare': bare_ms, 'overhead': overhead, 'bare_mt': mt_ms,
-            'planned': planned,
+            'planned': planned, 'search': search,
             'optimistic': optimistic, 'no_plan': no_plan, 'lost': lost, 'bare_lost': bare_lost,
             'planner_pid': planner.pid, 'bare_pid': bare.pid, 'exit_codes': codes}
 
@@ -402,9 +459,21 @@ def main() -> int:
     parser.add_argument('--profile', metavar='FILE', default=None,
                         help='run the planner\'s /ginko/plan callback under cProfile, write '
                              'the stats to FILE and print the top functions (times inflate)')
+    parser.add_argument('--world', default='pillars',
+                        help="'pillars' (the 500-region two-sensor model) or a world name, "
+                             "e.g. ranges (a learned six-sensor model)")
+    parser.add_argument('--steps', type=int, default=20_000,
+                        help='wander steps that learn the model of a named --world')
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--domain', type=int, default=121, help='ROS_DOMAIN_ID (0..232)')
     args = parser.parse_args()
+    if args.world != 'pillars':
+        from ginko_sim.errors import GinkoSimError
+        from ginko_sim.world import load_world
+        try:
+            load_world(args.world)
+        except GinkoSimError as err:
+            parser.error(f'--world: {err}')
     if args.requests < 1 or args.block < 1 or args.min_regions < 1:
         parser.error('--requests, --block and --min-regions must be >= 1')
     check_domain(parser, args.domain)
@@ -441,6 +510,7 @@ def main() -> int:
         stats.sort_stats('tottime').print_stats(12)
         stats.sort_stats('cumulative').print_stats(12)
     server_p50, server_p99 = percentile(r['server'], 50), percentile(r['server'], 99)
+    p50_target, p99_target = (1.0, 5.0) if args.world == 'pillars' else (2.0, 10.0)
     e2e_p50, e2e_p99 = percentile(r['e2e'], 50), percentile(r['e2e'], 99)
     bare_p50, bare_p99 = percentile(r['bare'], 50), percentile(r['bare'], 99)
     ratio = e2e_p50 / bare_p50
@@ -449,14 +519,18 @@ def main() -> int:
     def verdict(ok: bool) -> str:
         return 'pass' if ok else 'FAIL'
 
-    print(f'/ginko/plan on a learned model of {r["regions"]} regions ({world.name} world: '
-          f'{len(world.obstacles)} pillars, {r["wander_steps"]:,} wander steps learned in '
-          f'{r["learn_s"]:.1f} s, seed {args.seed}); {args.requests} requests, goals '
-          f'{args.goal_size:g} x {args.goal_size:g}; planner pid {r["planner_pid"]}, bare '
-          f'server pid {r["bare_pid"]}, domain {args.domain}')
+    print(f'/ginko/plan on a learned model of {r["regions"]} regions over '
+          f'{len(world.sensors)} sensors ({world.name} world: {len(world.obstacles)} '
+          f'{"pillars" if args.world == "pillars" else "obstacles"}, {r["wander_steps"]:,} '
+          f'wander steps learned in {r["learn_s"]:.1f} s, seed {args.seed}); {args.requests} '
+          f'requests, goals {args.goal_size:g} x {args.goal_size:g}'
+          f'{" in x, y (every fourth in all sensors)" if args.world != "pillars" else ""}; '
+          f'planner pid {r["planner_pid"]}, bare server pid {r["bare_pid"]}, domain '
+          f'{args.domain}; search: {r["search"]}')
     print(f'{"what":<48} {"p50 ms":>8} {"p99 ms":>8} {"max ms":>8}  {"target":<24} result')
     rows = [('server side (planning_time_ms)', r['server'],
-             'p50 <= 1, p99 <= 5', verdict(server_p50 <= 1.0 and server_p99 <= 5.0)),
+             f'p50 <= {p50_target:g}, p99 <= {p99_target:g}',
+             verdict(server_p50 <= p50_target and server_p99 <= p99_target)),
             ('end to end, client in another process', r['e2e'],
              'p50 <= 2x bare p50', verdict(ratio <= 2.0)),
             ('  of which outside _plan (e2e - server)', r['overhead'], '', ''),
@@ -482,8 +556,9 @@ def main() -> int:
     else:
         print('compiled search NOT BUILT (ginko_planner/src/oqb_native.c): the planner ran the '
               'Python search; install a C compiler and python3-dev and run scripts/ginko setup')
-    print(f'server p50 {server_p50:.3f} ms: {verdict(server_p50 <= 1.0)} (<= 1 ms); server p99 '
-          f'{server_p99:.3f} ms: {verdict(server_p99 <= 5.0)} (<= 5 ms); e2e p99 '
+    print(f'server p50 {server_p50:.3f} ms: {verdict(server_p50 <= p50_target)} (<= '
+          f'{p50_target:g} ms); server p99 {server_p99:.3f} ms: '
+          f'{verdict(server_p99 <= p99_target)} (<= {p99_target:g} ms); e2e p99 '
           f'{e2e_p99:.3f} ms, bare p99 {bare_p99:.3f} ms')
     print(f'first request with the model (builds the PlanningModel): server '
           f'{r["cold"][0]:.1f} ms, end to end {r["cold"][1]:.1f} ms; first bare call '
@@ -491,7 +566,8 @@ def main() -> int:
     print(f'answers: {r["planned"]} planned ({r["optimistic"]} optimistic), {r["no_plan"]} no '
           f'plan, {r["lost"]} plan and {r["bare_lost"]} bare calls lost; exit codes on '
           f'SIGTERM: {r["exit_codes"]}')
-    print(json.dumps({'server_p50_ms': round(server_p50, 4), 'server_p99_ms': round(server_p99, 4),
+    print(json.dumps({'world': args.world, 'sensors': len(world.sensors),
+                      'server_p50_ms': round(server_p50, 4), 'server_p99_ms': round(server_p99, 4),
                       'e2e_p50_ms': round(e2e_p50, 4), 'bare_rclpy_p50_ms': round(bare_p50, 4),
                       'ratio': round(ratio, 3), 'regions': r['regions'],
                       'requests': args.requests, 'compiled_search': local['compiled'],

@@ -23,6 +23,10 @@ case: ``p50_ms`` of repeated plans must be <= 1 ms.
 
 Usage (in the project environment, e.g. after ``eval "$(scripts/ginko env)"``):
     bench/plan_scaling.py [--regions 10 100 500 2000] [--dims 2 4 8] [--repeats 30]
+        [--sensors 2 4 6 8] [--sensor-regions 500]
+
+``--sensors`` adds a table of cold and warm plans for 2, 4, 6 and 8 sensors (``sensor_scaling``)
+with the search each ran; the JSON line's ``sensors`` holds it.
 """
 from __future__ import annotations
 
@@ -192,6 +196,41 @@ def measure(model, starts, goal: Box, repeats: int, budget_s: float) -> dict:
             'valid': not validate_plan(model, first, starts[0], goal), 'plan': first.actions}
 
 
+def sensor_scaling(sensors: list[int], n_regions: int, repeats: int, budget_s: float,
+                   blocked: float, seed: int) -> list[dict]:
+    """Cold and warm plans against the number of sensors (issue 19, item 7), one table.
+
+    For each D in ``sensors`` the grid model of about ``n_regions`` regions: a cold plan on a
+    fresh PlanningModel (the first request after a model change) and warm plans from the start
+    cell on one PlanningModel, with the search ``plan`` says it ran (``Plan.search``: the
+    compiled breadth-first one for two sensors, the Python A* one for more).
+    """
+    rng = np.random.default_rng(seed + 1)
+    rows = []
+    print(f'plans against sensors: grid models of about {n_regions} regions, cold (fresh '
+          'PlanningModel) and warm (one PlanningModel, starts in the start cell)')
+    header = (f'{"D":>2} {"regions":>7} {"build ms":>9} {"cold ms":>8} {"warm p50":>9} '
+              f'{"warm p90":>9} {"steps":>5} {"nodes":>6} {"valid":>5}  search')
+    print(header)
+    print('-' * len(header), flush=True)
+    for dim in sensors:
+        model = grid_model(n_regions, dim, blocked=blocked, seed=seed)
+        starts = [tuple(0.2 + 0.6 * rng.random() for _ in range(dim)) for _ in range(8)]
+        goal = Box((8.5,) * dim, (9.5,) * dim)
+        r = measure(model, starts, goal, repeats, budget_s)
+        search = ''
+        if r.get('plan') is not None:
+            search = plan(PlanningModel(model), starts[0], goal).search
+            print(f'{dim:>2} {r["regions"]:>7} {r["build_ms"]:>9.2f} {r["cold_ms"]:>8.2f} '
+                  f'{r["p50_ms"]:>9.3f} {r["p90_ms"]:>9.3f} {r["steps"]:>5} {r["nodes"]:>6} '
+                  f'{str(r["valid"]):>5}  {search}', flush=True)
+        else:
+            print(f'{dim:>2} {r["regions"]:>7} {r["build_ms"]:>9.2f} {r["cold_ms"]:>8.2f}  no '
+                  f'plan: {r["reason"]}', flush=True)
+        rows.append({'dim': dim, 'search': search, **{k: v for k, v in r.items() if k != 'plan'}})
+    return rows
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--regions', type=int, nargs='+', default=[10, 100, 500, 2000])
@@ -202,6 +241,10 @@ def main() -> int:
     parser.add_argument('--blocked', type=float, default=0.3,
                         help='share of grid cells where an action is blocked')
     parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--sensors', type=int, nargs='*', default=[2, 4, 6, 8],
+                        help='sensor counts of the cold/warm table (none: no table)')
+    parser.add_argument('--sensor-regions', type=int, default=500,
+                        help='regions of the models of the cold/warm table')
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
 
@@ -252,6 +295,9 @@ def main() -> int:
         'cases': [{'model': name, 'dim': dim,
                    **{k: v for k, v in r.items() if k != 'plan'}} for name, dim, r in rows],
     }
+    if args.sensors:
+        figures['sensors'] = sensor_scaling(args.sensors, args.sensor_regions, args.repeats,
+                                            args.budget, args.blocked, args.seed)
     print(json.dumps(figures))
     return 0
 

@@ -11,7 +11,7 @@ ginko_learner:
     consistency: active           # active | passive
     boundary: conservative        # conservative | liberal
     passive_interval: 100
-    dead_band: 1.0e-06
+    dead_band: -1.0               # -1: each sensor's noise band found from its data; >= 0 sets it
     publish_period: 0.1
 ginko_planner:
   ros__parameters:

@@ -119,10 +119,9 @@ def write_report(run_dirs: Sequence[Path], out: Optional[Path] = None, *, plans:
     mis = analyse_rate(mis_runs)
     rep = analyse_rate(rep_runs)
     floors = []
-    dead_band = replays[0].memory.dead_band
     if world.has_noise or world.slip_patches:
-        for r in runs:
-            value = noise_floor(r, dead_band, limit=mis.last_steps)
+        for r, p in zip(runs, replays):  # each run with the band its learner used (found)
+            value = noise_floor(r, p.memory.dead_band, limit=mis.last_steps)
             if value is not None:
                 floors.append(value)
     floor = float(np.mean(floors)) if floors else None
@@ -167,6 +166,10 @@ def write_report(run_dirs: Sequence[Path], out: Optional[Path] = None, *, plans:
         'source': [r.source for r in runs], 'offline': [r.offline for r in runs],
         'parameters_source': [r.parameters_source for r in runs],
         'learner': {k: v for k, v in runs[0].parameters.items() if k != 'initial_model'},
+        # the band each run's learner used (found from its data where asked), and the noise
+        'dead_band_used': [list(p.memory.dead_band) for p in replays],
+        'noise_sigma_found': [list(p.memory.noise_estimate.sigma)
+                              if p.memory.noise_estimate else None for p in replays],
         'misclassification_first_1000': mis.first_rate,
         'misclassification_last_5000': mis.last_rate,
         'first_window_steps': mis.first_steps, 'last_window_steps': mis.last_steps,

@@ -24,6 +24,12 @@ def render_markdown(data: dict, mis, rep, runs: Sequence[Run], world) -> str:
               + ', '.join(f'{k}={v}' for k, v in data['learner'].items()
                           if k in ('repartitioning', 'consistency', 'boundary', 'dead_band',
                                    'passive_interval')) + '.', '']
+    found = [band for band, sigma in zip(data.get('dead_band_used', []),
+                                         data.get('noise_sigma_found', [])) if sigma]
+    if found:
+        lines += ['Dead band found from the data (`ginko_learner.noise_band`), per sensor, '
+                  'seed by seed: ' + '; '.join(', '.join(f'{v:.3g}' for v in band)
+                                              for band in found) + '.', '']
     if any(data['offline']):
         lines += ['> Offline runs (`bench/experiment.py`): the pure simulator driven by the '
                   'explorer\'s seeded `Wanderer`, as `explorer_node` drives `sim_node`, without '

@@ -186,6 +186,18 @@ def default_initial_model_path() -> Path:
     return Path(__file__).resolve().parents[1] / 'config' / 'initial_model.yaml'
 
 
+def initial_model_path_for_world(world: str) -> Path:
+    """The shipped initial model for a shipped world: ``config/initial_model_<world>.yaml``
+    where there is one (``ranges``, ``diffdrive``), else the default world's (``default`` and
+    ``noisy`` share its two position sensors and four moves, and a world file names none)."""
+    shipped = default_initial_model_path()
+    name = str(world)
+    if not name.isidentifier():  # a path to a world file: its initial model is the user's
+        return shipped
+    own = shipped.with_name(f'initial_model_{name}.yaml')
+    return own if own.is_file() else shipped
+
+
 def initial_model_of(source: Union[str, Path, Mapping[str, Any], None]) -> InitialModel:
     """The initial model a learner parameter names: a YAML path, the model itself as a mapping
     (as /ginko/learner/parameters records it), or empty for the shipped one.

@@ -151,10 +151,13 @@ class LearnerNode(Node):
     def learning_parameters(self) -> dict:
         """Everything that decides what this learner learns from a stream of experiences."""
         m = self.memory
+        found = m.noise_estimate
         return {'repartitioning': m.repartitioning, 'consistency': m.consistency,
                 'boundary': m.boundary, 'passive_interval': m.passive_interval,
-                'dead_band': list(m.dead_band), 'sensor_names': list(m.sensor_names),
-                'initial_model': initial_model_of(self._params['initial_model']).as_dict()}
+                'dead_band': list(m.requested_dead_band), 'sensor_names': list(m.sensor_names),
+                'initial_model': initial_model_of(self._params['initial_model']).as_dict(),
+                'dead_band_found': list(m.dead_band) if found else None,
+                'noise_sigma_found': list(found.sigma) if found else None}
 
     # --- topics ---------------------------------------------------------------------------
     def _on_configuration_batch(self, data: bytes) -> None:
@@ -213,16 +216,30 @@ class LearnerNode(Node):
 
     def _learn(self, experiences) -> None:
         for exp in experiences:
+            pending = self.memory.dead_band_pending
             try:
                 observation = self.memory.observe(exp.before, exp.action, exp.after)
             except GinkoError as err:
                 self.get_logger().warning(f'experience at step {exp.step} not learned: {err}')
                 continue
+            if pending and not self.memory.dead_band_pending:
+                self._band_settled()
             if observation.misclassified:
                 self._publish_misclassified(exp, observation)
             if self._journal is not None:
                 self._journal.append(exp)
             self._last_step, self._last_episode = exp.step, exp.episode
+
+    def _band_settled(self) -> None:
+        """Say what the automatic dead band was found to be: a log line and the parameters."""
+        m = self.memory
+        found = m.noise_estimate
+        self.get_logger().info(
+            f'dead band found from the first {found.samples} experiences: '
+            + ', '.join(f'{name} {band:.3g} (noise sigma {sigma:.3g}, unchanged in '
+                        f'{share:.0%} of steps)' for name, band, sigma, share in
+                        zip(m.sensor_names, m.dead_band, found.sigma, found.unchanged)))
+        self._params_pub.publish(String(data=json.dumps(self.learning_parameters())))
 
     def _publish_misclassified(self, exp, observation) -> None:
         """A datum that contradicted its region (rare once learned): for the monitors."""

@@ -4,7 +4,8 @@
 experiences: the paper's two repartitioning parameters (``repartitioning``: complete or
 incremental; ``consistency``: active or passive checking) and its two boundary placements
 (``boundary``), and our additions: ``passive_interval`` (when passive checking repartitions:
-the paper leaves it open) and ``dead_band`` (how large a change still reads as constant). The
+the paper leaves it open) and ``dead_band`` (how large a change still reads as constant; by
+default found from the data, ``ginko_learner.noise_band``; a number >= 0 sets it). The
 ``initial_model`` is the paper's initial description of the robot's capabilities.
 :class:`NodeSettings` holds the learner node's own settings (journal, publishing).
 
@@ -31,6 +32,7 @@ from typing import Any, Mapping, Optional, Union
 import numpy as np
 
 from ginko_learner.errors import InvalidParameterError
+from ginko_learner.noise_band import AUTO
 from ginko_learner.pls import BOUNDARIES
 
 __all__ = ['CONSISTENCIES', 'DEFAULTS', 'IGNORED', 'REPARTITIONINGS', 'LearnerParameters',
@@ -38,9 +40,11 @@ __all__ = ['CONSISTENCIES', 'DEFAULTS', 'IGNORED', 'REPARTITIONINGS', 'LearnerPa
 
 REPARTITIONINGS = ('complete', 'incremental')
 CONSISTENCIES = ('active', 'passive')
-IGNORED = ('sensor_names', 'use_sim_time')
+IGNORED = ('sensor_names', 'use_sim_time', 'dead_band_found', 'noise_sigma_found')
 """Keys a learner's parameters may carry that decide nothing here: the sensor names that
-/ginko/learner/parameters records beside the initial model, and ROS's own ``use_sim_time``."""
+/ginko/learner/parameters records beside the initial model, what an automatic dead band was
+found to be (``dead_band_found``, ``noise_sigma_found``: the learner's report, recomputed when
+the experiences are replayed) and ROS's own ``use_sim_time``."""
 
 
 def _about(description: str, *, choices: tuple[str, ...] = (),
@@ -71,8 +75,9 @@ class LearnerParameters:
     passive_interval: int = field(default=100, metadata=_about(
         'experiences between deferred repartitions in passive mode',
         integer=(1, 1_000_000)))
-    dead_band: Union[float, tuple[float, ...]] = field(default=1e-6, metadata=_about(
-        'largest change of a sensor that still reads as constant', floating=(0.0, 1e6)))
+    dead_band: Union[float, tuple[float, ...]] = field(default=AUTO, metadata=_about(
+        'largest change of a sensor that still reads as constant; -1: found from the data '
+        '(each sensor\'s noise, after the first 200 experiences)', floating=(AUTO, 1e6)))
     initial_model: Union[str, Mapping[str, Any]] = field(default='', metadata=_about(
         'YAML file of the deliberately inadequate initial model (empty: the shipped '
         'config/initial_model.yaml); offline also the model itself, as recorded'))
@@ -139,15 +144,16 @@ class NodeSettings:
 
 
 def _dead_band(value: Any) -> Union[float, tuple[float, ...]]:
-    """One number, or one per sensor, each >= 0 (what ``check_dead_band`` takes, as floats)."""
+    """One number, or one per sensor, as floats; a negative one (``AUTO``) is found from data."""
     try:
         band = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         band = None
-    if isinstance(value, bool) or band is None or band.ndim > 1 or np.isnan(band).any() or \
-            (band < 0).any():
+    if isinstance(value, bool) or band is None or band.ndim > 1 or np.isnan(band).any():
         raise InvalidParameterError(
-            f'dead_band must be a number >= 0 or a sequence of them; got {value!r}')
+            f'dead_band must be a number >= 0 (or < 0: found from the data) or a sequence of '
+            f'them; got {value!r}')
+    band = np.where(band < 0, AUTO, band)
     return float(band) if band.ndim == 0 else tuple(band.tolist())
 
 

@@ -138,6 +138,7 @@ class PlannerNode(Node):
         self._assist_event = threading.Event()
         self._assist_id = 0
         self._plan_ids = itertools.count(1)
+        self._search_said = ''  # the search the log last said /ginko/plan runs
         self._action_server = ActionServer(
             self, NavigateToRegion, 'ginko/navigate', self._navigate,
             goal_callback=self._accept_goal, cancel_callback=lambda _: CancelResponse.ACCEPT,
@@ -210,6 +211,11 @@ class PlannerNode(Node):
                               nodes_expanded=err.nodes_expanded) from None
         response.success = True
         response.message = f'{result.reason}; {unseen}' if unseen else result.reason
+        if result.search:  # last: which search made the plan, and why
+            response.message += f'; search: {result.search}'
+        if result.search and result.search != self._search_said:
+            self._search_said = result.search  # said once, and again when it changes
+            self.get_logger().info(f'planning with the {result.search}')
         response.steps = plan_to_msgs(result)
         response.start = [float(v) for v in start]
         response.nodes_expanded = int(result.nodes_expanded)

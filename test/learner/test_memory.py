@@ -374,7 +374,7 @@ def test_non_finite_readings_raise_invalid_data_error_and_learn_nothing(bad):
 
 @pytest.mark.parametrize('kwargs', [
     {'repartitioning': 'partial'}, {'consistency': 'lazy'}, {'boundary': 'middle'},
-    {'passive_interval': 0}, {'passive_interval': 2.5}, {'dead_band': -1.0},
+    {'passive_interval': 0}, {'passive_interval': 2.5}, {'dead_band': float('nan')},
     {'t_alpha': -2.0}, {'min_samples_leaf': 0}, {'max_depth': -1}, {'alpha': 2.0},
 ])
 def test_bad_parameters_raise_invalid_parameter_error(kwargs):

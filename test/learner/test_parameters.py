@@ -48,7 +48,7 @@ def test_from_mapping_names_an_unknown_key_and_its_value():
     ('consistency', '', "consistency must be one of .*''"),
     ('passive_interval', 0, 'passive_interval must be an integer >= 1; got 0'),
     ('passive_interval', True, 'passive_interval .* got True'),
-    ('dead_band', -1.0, 'dead_band .* got -1.0'),
+    ('dead_band', 'wide', "dead_band .* got 'wide'"),
     ('dead_band', [0.1, float('nan')], r'dead_band .* got \[0.1, nan\]'),
     ('initial_model', 3, 'initial_model must be a path or a model; got 3')])
 def test_a_bad_value_is_refused_naming_the_parameter_and_the_value(key, value, needle):

@@ -34,7 +34,10 @@ def test_the_compiled_search_is_built_here():
     assert core.COMPILED_SEARCH is True
 
 
-BEHAVIOURS = st.sampled_from(['nominal', 'zero', 'diagonal', 'across', 'against'])
+BEHAVIOURS = st.sampled_from(['nominal', 'zero', 'across', 'against'])
+"""One-sensor behaviours: what the compiled search covers. A model with a behaviour changing
+both sensors runs the Python search (``test_models_with_diagonal_behaviours_say_they_run_the_
+python_search``), so drawing them here would compare the Python search with itself."""
 
 
 def _behaviour(kind: str, axis: int, sign: int, turn: int) -> tuple[int, int]:
@@ -49,10 +52,12 @@ def _behaviour(kind: str, axis: int, sign: int, turn: int) -> tuple[int, int]:
 
 
 @st.composite
-def models_2d(draw):
+def models_2d(draw, diagonal=False):
     """Two-sensor models: per action a grid partition whose cells move along the action's axis,
-    not at all, diagonally, across or against it, with mean steps from tiny to larger than a
-    cell (so that too-narrow subgoals occur) or unknown."""
+    not at all, across or against it (with ``diagonal`` also diagonally), with mean steps from
+    tiny to larger than a cell (so that too-narrow subgoals occur) or unknown."""
+    kinds = st.sampled_from(['nominal', 'zero', 'diagonal', 'across', 'against']) if diagonal \
+        else BEHAVIOURS
     cuts = [sorted(set(draw(st.lists(st.integers(1, 9), max_size=4)))) for _ in range(2)]
     edges = [[-INF] + [float(c) for c in cut] + [INF] for cut in cuts]
     model = {}
@@ -62,7 +67,7 @@ def models_2d(draw):
             regions = []
             for x0, x1 in zip(edges[0][:-1], edges[0][1:]):
                 for y0, y1 in zip(edges[1][:-1], edges[1][1:]):
-                    kind = draw(BEHAVIOURS)
+                    kind = draw(kinds)
                     behaviour = _behaviour(kind, axis, sign, draw(st.sampled_from((1, -1))))
                     scale = draw(st.sampled_from((0.05, 0.5, 3.0, None)))
                     mean = () if scale is None else tuple(scale * b for b in behaviour)
@@ -146,6 +151,23 @@ def test_the_rare_branch_for_many_survivors_gives_the_same_plan(monkeypatch, cas
     monkeypatch.setattr(oqb_subgoals, '_PAIRWISE_MOST', 2)
     native, python = _both(monkeypatch, model, start, goal, clearance=0.25, max_depth=6)
     assert native == python
+
+
+@needs_native
+@SEARCH_SETTINGS
+@given(models_2d(diagonal=True))
+def test_models_with_diagonal_behaviours_say_they_run_the_python_search(monkeypatch, case):
+    """Swept OQBs of behaviours changing both sensors have no compiled twin: the plan says so
+    (``Plan.search``), and it is the plan the Python search makes without the extension."""
+    model, start, goal = case
+    native, python = _both(monkeypatch, model, start, goal, max_depth=6)
+    assert native == python
+    diagonal = any(all(r.behaviour) for regions in model.values() for r in regions)
+    if not isinstance(native, tuple) and native.steps:
+        expected = ('breadth-first (a behaviour changes several sensors; the compiled search '
+                    'sweeps one-sensor behaviours only)') if diagonal \
+            else 'compiled breadth-first (swept OQBs of two sensors)'
+        assert native.search == expected
 
 
 @needs_native

@@ -35,7 +35,9 @@ class _Persistence:
     """
 
     def _parameters(self) -> dict[str, Any]:
-        band = [float(v) for v in self._dead_band]
+        # an automatic band still to be settled is saved as asked (-1.0), a settled one as found
+        band = list(self._requested_band) if self._band_pending else \
+            [float(v) for v in self._dead_band]
         return {'repartitioning': self._repartitioning, 'consistency': self._consistency,
                 'boundary': self._boundary, 'passive_interval': self._passive_interval,
                 'dead_band': band, 't_alpha': self._t_alpha,

@@ -39,13 +39,14 @@ from typing import Mapping, NamedTuple, Optional, Sequence, Union
 
 import numpy as np
 
-from ginko_learner.behaviour import DeadBand, check_dead_band
+from ginko_learner.behaviour import DeadBand
 from ginko_learner.box import Box
 from ginko_learner.errors import DimensionMismatchError, InvalidParameterError, UnknownActionError
 from ginko_learner.initial_model import InitialModel
 from ginko_learner.memory.inputs import _check_choice, _fast_point, _nominal_behaviours, _points
 from ginko_learner.memory.persistence import _Persistence
 from ginko_learner.memory.state import _Action, _Region
+from ginko_learner.noise_band import NoiseEstimate, WARMUP_STEPS, estimate_noise, requested_band
 from ginko_learner.parameters import CONSISTENCIES, DEFAULTS, REPARTITIONINGS
 from ginko_learner.pls import (check_alpha, check_boundary, check_int, check_t_alpha, fit_pls,
                                PLSTree)
@@ -79,7 +80,10 @@ class RegionMemory(_Persistence):
         boundary: PLS boundary placement, 'conservative' or 'liberal'; "positive" is the
             action's nominal behaviour.
         passive_interval: experiences between deferred repartitions in passive mode.
-        dead_band: per-sensor (or one) magnitude of change that still reads as constant.
+        dead_band: per-sensor (or one) magnitude of change that still reads as constant;
+            negative: found from the data (``ginko_learner.noise_band``), settled once after
+            ``WARMUP_STEPS`` experiences, when the data so far are relabelled with it and every
+            action whose labels changed is relearned over its whole space.
         t_alpha: a fixed PLS confidence factor; None for the Bonferroni-corrected one.
         min_samples_leaf: fewest data on either side of a PLS split.
         max_depth: most splits on any path of an action's region tree.
@@ -105,7 +109,12 @@ class RegionMemory(_Persistence):
         self._consistency = _check_choice(consistency, 'consistency', CONSISTENCIES)
         self._boundary = check_boundary(boundary)
         self._passive_interval = check_int(passive_interval, 'passive_interval', 1)
-        self._dead_band = check_dead_band(dead_band, self._dim)
+        self._dead_band, self._auto_band = requested_band(dead_band, self._dim)
+        self._requested_band = tuple(float(v) for v in np.where(self._auto_band, -1.0,
+                                                                 self._dead_band))
+        self._band_pending = bool(self._auto_band.any())
+        self.noise_estimate: Optional[NoiseEstimate] = None
+        """What the automatic band was found from (None before it is settled, or not asked)."""
         self._t_alpha = check_t_alpha(t_alpha)
         self._min_samples_leaf = check_int(min_samples_leaf, 'min_samples_leaf', 1)
         self._max_depth = check_int(max_depth, 'max_depth', 0)
@@ -180,8 +189,18 @@ class RegionMemory(_Persistence):
 
     @property
     def dead_band(self) -> tuple[float, ...]:
-        """Per-sensor dead band of the behaviour extraction."""
+        """Per-sensor dead band of the behaviour extraction (found ones once settled)."""
         return tuple(float(v) for v in self._dead_band)
+
+    @property
+    def requested_dead_band(self) -> tuple[float, ...]:
+        """The dead band as asked for: -1.0 where it is found from data."""
+        return self._requested_band
+
+    @property
+    def dead_band_pending(self) -> bool:
+        """Whether an automatic band is still to be settled (fewer than WARMUP_STEPS seen)."""
+        return self._band_pending
 
     @property
     def known_lower(self) -> Optional[tuple[float, ...]]:
@@ -335,6 +354,8 @@ class RegionMemory(_Persistence):
                                                          self._boundary, False) > 0
         elif self.experiences % self._passive_interval == 0:
             repartitioned = self._repartition_all(self._repartitioning, self._boundary) > 0
+        if self._band_pending and self.experiences >= WARMUP_STEPS:
+            repartitioned = self._settle_band() or repartitioned
         return Observation(step, state.name, region.id, predicted, observed, misclassified,
                            repartitioned)
 
@@ -351,6 +372,24 @@ class RegionMemory(_Persistence):
             actions: the action of each step (or one name for all).
             after: (N, D) configurations after each step.
         """
+        if self._band_pending:  # cut at the step that settles the band, as observe() does
+            b = _points(before, 'before', self._dim)
+            a = _points(after, 'after', self._dim)
+            cut = WARMUP_STEPS - self.experiences
+            if 0 < cut < b.shape[0]:
+                names = actions if isinstance(actions, str) else list(actions)
+                if not isinstance(names, str) and len(names) != b.shape[0]:
+                    raise DimensionMismatchError(
+                        f'{b.shape[0]} configurations but {len(names)} actions')
+                head = self._observe_many(b[:cut], names if isinstance(names, str)
+                                          else names[:cut], a[:cut])
+                return head + self.observe_many(b[cut:], names if isinstance(names, str)
+                                                else names[cut:], a[cut:])
+        return self._observe_many(before, actions, after)
+
+    def _observe_many(self, before: np.ndarray, actions: Union[str, Sequence[str]],
+                      after: np.ndarray) -> list[Observation]:
+        """``observe_many`` of a batch that does not cross the settling of the band."""
         b = _points(before, 'before', self._dim)
         a = _points(after, 'after', self._dim)
         if b.shape != a.shape:
@@ -470,8 +509,38 @@ class RegionMemory(_Persistence):
         flags = [False] * count
         if repartitioned_last:
             flags[-1] = True
+        if self._band_pending and self.experiences >= WARMUP_STEPS:
+            flags[-1] = self._settle_band() or flags[-1]
         out.extend(map(Observation, range(first_step, first_step + count), names,
                        seg_rid.tolist(), preds, seen, mis.tolist(), flags))
+
+    def _settle_band(self) -> bool:
+        """Find the automatic band from the data so far; relabel and relearn what it changes.
+
+        Returns whether any action was relearned (its data read differently with the band).
+        """
+        self._band_pending = False
+        changes = np.concatenate([s.changes[:s.n] for s in self._actions.values()])
+        found = estimate_noise(changes)
+        self.noise_estimate = found
+        self._dead_band = np.where(self._auto_band, np.asarray(found.band), self._dead_band)
+        self._band = [float(v) for v in self._dead_band]
+        relearned = False
+        for state in self._actions.values():
+            if not state.n:
+                continue
+            change = state.changes[:state.n]
+            signs = np.sign(change).astype(np.int64)
+            signs[np.abs(change) <= self._dead_band] = 0
+            labels = np.fromiter((state.code(tuple(row)) for row in signs.tolist()),
+                                 dtype=np.int64, count=state.n)
+            if np.array_equal(labels, state.labels[:state.n]):
+                continue
+            state.labels[:state.n] = labels
+            self._refit_complete(state, self._boundary)
+            self.repartitions += 1
+            relearned = True
+        return relearned
 
     def repartition(self, action: Optional[str] = None, *, repartitioning: Optional[str] = None,
                     boundary: Optional[str] = None, all_regions: bool = False) -> int:

@@ -12,8 +12,8 @@ shortest literal plan from (1, 1) is "up, then right" straight through obstacle 
 therefore offers three readings (``oqb=``):
 
 - ``'sweep'`` (default, ours): the subgoal swept back through the action's regions of one
-  behaviour until an obstruction (``ginko_planner.oqb.sweep``). Behaviours that change several
-  sensors use ``'contact'`` OQBs.
+  behaviour until an obstruction (``ginko_planner.oqb.sweep``), for behaviours that change one
+  sensor or several at once.
 - ``'contact'`` (ours): per region, and the region must meet the subgoal (a chain of regions
   becomes a chain of plan steps; sound, but plans grow with the number of regions crossed).
 - ``'paper'``: per region, literally as written.

@@ -1,12 +1,16 @@
 """The glue to the compiled OQB search (``ginko_planner._oqb_native``, ``src/oqb_native.c``).
 
-For two sensors and swept OQBs (what /ginko/plan runs) the breadth-first regression of
+For two sensors, swept OQBs and behaviours that each change one sensor (what /ginko/plan runs on
+the default world) the breadth-first regression of
 ``ginko_planner.oqb.search`` has a compiled twin that builds the same subgoals in the same order
 about 15x faster (bench/plan_latency.py), and a compiled ``first_below`` for the region lookup of
 swept plan steps. It is built by ``ginko_planner/setup.py`` where a C compiler is; without it the
 same search runs in Python. ``test/planner/test_native.py`` holds both to the same trees, and
 fails if the fast path is silently missing. Everything that touches the extension is here:
 setting ``_oqb_native`` to None (as the tests and benches do) runs the Python search everywhere.
+Every other case (more sensors: the A* search; a behaviour changing several sensors; other
+readings or costs) runs in Python, and ``search_used`` says which search and why: the plan
+carries it (``Plan.search``), /ginko/plan's answer says it and the planner logs it.
 """
 from __future__ import annotations
 
@@ -31,9 +35,35 @@ _NATIVE_STATUS = ('found', 'exhausted', 'depth limit', 'node limit')
 _NATIVE_MOST = 2 ** 62  # limits beyond a C long mean "no limit" alike
 
 
-def covers(mode: str, dim: int) -> bool:
-    """Whether the compiled search builds this regression: swept OQBs of two sensors, if built."""
-    return _oqb_native is not None and mode == 'sweep' and dim == 2
+def covers(mode: str, dim: int, diagonal: bool = False) -> bool:
+    """Whether the compiled search builds this regression: swept OQBs of two sensors whose
+    behaviours each change one sensor (``diagonal``: some change several), if it is built."""
+    return _oqb_native is not None and mode == 'sweep' and dim == 2 and not diagonal
+
+
+def search_used(mode: str, dim: int, diagonal: bool, cost: str) -> tuple[str, str]:
+    """(the search ``plan`` runs, why): what the planner says in its answer and its log.
+
+    The compiled twin covers what /ginko/plan asks most (swept OQBs of two sensors, one-sensor
+    behaviours); for the rest the Python search runs, and this says which and why.
+    """
+    if cost != 'steps':
+        return 'label-correcting', f'cost {cost!r} has no compiled twin'
+    if dim > 2:
+        return 'A*', (f'{dim} sensors: the A* order finds plans as short with fewer subgoals; '
+                      'the compiled search is the breadth-first one of two sensors')
+    if covers(mode, dim, diagonal):
+        return 'compiled breadth-first', 'swept OQBs of two sensors'
+    if mode != 'sweep':
+        why = f'{mode!r} OQBs have no compiled twin'
+    elif diagonal:
+        why = ('a behaviour changes several sensors; the compiled search sweeps one-sensor '
+               'behaviours only')
+    elif _oqb_native is None:
+        why = 'the compiled search is not built here'
+    else:
+        why = f'{dim} sensor(s): the compiled search is the one of two sensors'
+    return 'breadth-first', why
 
 
 def first_below(rows: np.ndarray, bound: list[float]) -> int:

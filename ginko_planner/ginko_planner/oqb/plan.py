@@ -6,7 +6,7 @@ reactive monitor's splice of a patch plan (``ginko_monitor.monitors.splice``).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from ginko_learner.box import Box
 from ginko_learner.regions import Behaviour
@@ -54,6 +54,8 @@ class Plan:
             it against that reading.
         margin: the trust margin of that optimistic reading (0 when not optimistic).
         clearance: the clearance of its swept OQBs from obstructions (``PlanningModel``).
+        search: the search that made it and why (``native.search_used``): the compiled
+            breadth-first one, or which Python one; empty for an empty plan.
     """
 
     steps: tuple[PlanStep, ...]
@@ -66,6 +68,7 @@ class Plan:
     optimistic: bool = False
     margin: float = 0.0
     clearance: float = 0.0
+    search: str = field(default='', compare=False)  # the same plan, whichever search made it
 
     def __len__(self) -> int:
         return len(self.steps)
@@ -95,4 +98,4 @@ class Plan:
             cost=self.cost, oqb=self.oqb, start=patch.start, goal=self.goal,
             optimistic=self.optimistic or patch.optimistic,
             margin=patch.margin if patch.optimistic else self.margin,
-            clearance=self.clearance)
+            clearance=self.clearance, search=patch.search)

@@ -24,21 +24,28 @@ from ginko_planner.oqb.optimistic import (
     _nominal_key, nominal_behaviours, optimistic_model, step_length)
 from ginko_planner.oqb.subgoals import _GoalTree, _le_all, _signed
 from ginko_planner.oqb.sweep import (
-    _Record, _single_axis, _sort_obstructions, _sweep_pieces, _sweep_records, _sweep_signed_2d)
+    _Obstruction, _Record, _single_axis, _sort_obstructions, _sweep_diagonal, _sweep_pieces,
+    _sweep_records, _sweep_signed_2d)
 
 _SWEEP_MEMO = 200_000  # swept OQBs remembered per PlanningModel (pure, so safe to reuse)
 
 
 @dataclass(frozen=True)
 class _BehaviourClass:
-    """The regions of one action that share one single-sensor behaviour (swept together)."""
+    """The regions of one action that share one moving behaviour (swept together)."""
 
     action: str
     behaviour: Behaviour
-    axis: int
+    axis: int  # -1 for a behaviour that changes several sensors (``diagonal``)
     sign: int
     rows: np.ndarray
     records: tuple[_Record, ...]  # its obstructions, nearest first (``_sweep_records``)
+    obstructions: tuple[_Obstruction, ...] = ()  # a diagonal class's, in row order
+
+    @property
+    def diagonal(self) -> bool:
+        """Whether the behaviour changes several sensors (``_sweep_diagonal``)."""
+        return self.axis < 0
 
 
 class PlanningModel:
@@ -102,8 +109,9 @@ class PlanningModel:
         keep = np.concatenate([self.behaviour <= 0, self.behaviour >= 0], axis=1)
         self.penalty = np.where(keep, 0.0, -np.inf)
         self.moving = np.any(self.behaviour != 0, axis=1)
-        self.diagonal = np.count_nonzero(self.behaviour, axis=1) > 1
         self.classes = self._classes()
+        self.has_diagonal = any(c.diagonal for c in self.classes)
+        """Whether a behaviour changes several sensors (swept by ``_sweep_diagonal``)."""
         # per class, its regions and their signed bounds, in row order (ref_regions)
         self._class_members = tuple(
             ([self.regions[i] for i in c.rows.tolist()], np.ascontiguousarray(self.bounds[c.rows]))
@@ -178,13 +186,21 @@ class PlanningModel:
         for action in self.actions:
             rows = [i for i, r in enumerate(self.regions) if r.action == action]
             seen: list[Behaviour] = []
+            diagonal: list[Behaviour] = []
             for i in rows:
                 b = tuple(int(v) for v in self.regions[i].behaviour)
                 if b not in seen and _single_axis(b) is not None:
                     seen.append(b)
-            for b in seen:
-                axis, sign = _single_axis(b)  # type: ignore[misc]
+                elif b not in diagonal and np.count_nonzero(b) > 1:
+                    diagonal.append(b)
+            for b in seen + diagonal:  # one-sensor classes first: their order as before
                 members = np.array([i for i in rows if tuple(self.regions[i].behaviour) == b])
+                if b in diagonal:
+                    out.append(_BehaviourClass(action, b, -1, 0, members, (), tuple(
+                        (self.regions[i].box.lower, self.regions[i].box.upper)
+                        for i in rows if tuple(self.regions[i].behaviour) != b)))
+                    continue
+                axis, sign = _single_axis(b)  # type: ignore[misc]
                 obstructions = _sort_obstructions(
                     [(self.regions[i].box.lower, self.regions[i].box.upper)
                      for i in rows if tuple(self.regions[i].behaviour) != b], axis, sign)
@@ -259,7 +275,8 @@ class PlanningModel:
     def _region_rows(self, mode: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Rows backprojected one region at a time in ``mode``, with their bounds and penalty."""
         if mode not in self._per_region:
-            rows = np.flatnonzero(self.diagonal if mode == 'sweep' else self.moving)
+            # in 'sweep' every moving behaviour is swept by its class: no rows one by one
+            rows = np.flatnonzero(self.moving & (mode != 'sweep'))
             self._per_region[mode] = (rows, self.bounds[rows], self.penalty[rows])
         return self._per_region[mode]
 
@@ -301,15 +318,19 @@ class PlanningModel:
                 if found is None:
                     refs: list[int] = []
                     pieces: list[list[float]] = []
-                    if dim == 2:
-                        for c, cls in enumerate(self.classes):
+                    lo, hi = signed[:dim], [-v for v in signed[dim:]]
+                    for c, cls in enumerate(self.classes):
+                        if cls.diagonal:
+                            for p_lo, p_hi in _sweep_diagonal(lo, hi, cls.behaviour,
+                                                              cls.obstructions, self.clearance):
+                                refs.append(base + c)
+                                pieces.append(list(p_lo) + [-v for v in p_hi])
+                        elif dim == 2:
                             swept = _sweep_signed_2d(signed, cls.axis, cls.sign, cls.records,
                                                      self.clearance)
                             refs.extend([base + c] * len(swept))
                             pieces.extend(swept)
-                    else:
-                        lo, hi = signed[:dim], [-v for v in signed[dim:]]
-                        for c, cls in enumerate(self.classes):
+                        else:
                             for p_lo, p_hi in _sweep_pieces(lo, hi, cls.axis, cls.sign,
                                                             cls.records, self.clearance):
                                 refs.append(base + c)

@@ -4,8 +4,9 @@
 function that returns the OQBs of the subgoal region for each action, and a stopping
 criterion." The paper names no search order and no cost; ours: breadth-first order makes the
 plan with the fewest steps win (``cost='steps'``; ``_search_goal_tree``, with a compiled twin
-in ``ginko_planner.oqb.native``); for more
+in ``ginko_planner.oqb.native`` for two sensors and one-sensor behaviours); for more
 than two sensors an A* order finds plans as short (``_search_fewest_steps``, ours);
+``Plan.search`` says which ran and why (``native.search_used``);
 ``'expected_steps'`` is the quantitative extension the paper's closing section asks for
 (``_search_expected_steps``, ours). ``validate_plan`` checks a plan against the model it was
 made on.
@@ -36,7 +37,7 @@ from ginko_planner.oqb.plan import Plan, PlanStep
 from ginko_planner.oqb.planning_model import PlanningModel, _as_planning_model
 from ginko_planner.oqb.subgoals import (
     _CHUNK, _EPS, _Found, _GoalTree, _keep_tree, _le_all, _node_limit, _Subgoals)
-from ginko_planner.oqb.sweep import _single_axis, backproject_sweep
+from ginko_planner.oqb.sweep import backproject_sweep
 
 Cost = Literal['steps', 'expected_steps']
 COSTS: tuple[str, ...] = ('steps', 'expected_steps')
@@ -246,7 +247,9 @@ def _plan_on(pm: PlanningModel, s: np.ndarray, start_t: tuple[float, ...], goal:
             reason = (f'the start {start_t} lies in none of the OQBs of the {nodes.n - 1} '
                       f'subgoals reachable from the goal ({expanded} expanded)')
         raise NoPlanError(reason, nodes_expanded=expanded)
-    return _build_plan(pm, nodes, best[1:], s, start_t, goal, cost, oqb, expanded)
+    found = _build_plan(pm, nodes, best[1:], s, start_t, goal, cost, oqb, expanded)
+    used, why = native.search_used(oqb, pm.dim, pm.has_diagonal, cost)
+    return dataclasses.replace(found, search=f'{used} ({why})')
 
 
 def _expand(pm: PlanningModel, nodes: _Subgoals, batch: np.ndarray, mode: str
@@ -280,7 +283,7 @@ def _search_goal_tree(pm: PlanningModel, s: np.ndarray, goal: Box, max_depth: in
     is built (``_native_search``); every other case, and every machine without it, builds them
     here, one level at a time.
     """
-    compiled = native.covers(mode, pm.dim)
+    compiled = native.covers(mode, pm.dim, pm.has_diagonal)
     key = (goal.lower, goal.upper, mode)
     tree = pm._trees.pop(key, None)
     if tree is None and compiled:
@@ -542,7 +545,7 @@ def validate_plan(model: Model, plan: Plan, start: Sequence[float], goal: Box) -
         if tuple(region.behaviour) != tuple(step.expected_behaviour):
             problems.append(f'step {k}: expected behaviour {step.expected_behaviour} differs '
                             f'from region behaviour {region.behaviour}')
-        if plan.oqb == 'sweep' and _single_axis(step.expected_behaviour) is not None:
+        if plan.oqb == 'sweep' and any(step.expected_behaviour):
             swept = backproject_sweep(step.next_region, model, step.action,
                                       step.expected_behaviour, clearance=plan.clearance)
             if step.oqb not in swept:

@@ -9,6 +9,18 @@ in the rest (``backproject_sweep``). Under the model, travel from such an OQB st
 of that behaviour until the subgoal is entered. Obstructions are met by their interiors: the
 regions of a partition share their faces, and a robot moving along the face of a blocked region
 is not blocked by it.
+
+For a behaviour that changes several sensors at once (the paper's "down and to the left"), the
+sweep is the paper's extension of the subgoal less the *shadows* of the obstructions
+(``_sweep_diagonal``): the points from which the way to the subgoal, the box between the point
+and the subgoal's nearest point (along every changing sensor from the point to the subgoal's
+near face, the other sensors as they are), meets an obstruction's interior. With one changing
+sensor that is the one-sensor sweep's reading. A path that changes one sensor faster than aimed
+at can leave that box, and the OQB, early: the paper's ambiguity ("a diagonal move aimed at a
+goal can leave its OQB early"), which the monitors patch. (The box to the subgoal's far faces
+would be sound for every monotone path, but a goal given in some sensors only has infinite far
+faces in the others, and every obstruction of the action would shadow it.) Every shadow is an
+open box, so the rest is cut into boxes as the one-sensor sweep cuts its cross-section.
 """
 from __future__ import annotations
 
@@ -169,6 +181,92 @@ def _sweep_signed_2d(signed: Sequence[float], axis: int, sign: int,
     return out
 
 
+_MOST_DIAGONAL_PIECES = 64
+"""Most swept OQBs of one subgoal and one diagonal behaviour: the cut of a box by many shadows
+can multiply pieces; the first ones found are kept (each is a sound OQB, so fewer lose plans,
+never soundness)."""
+
+
+def _shadow(q_lo: Sequence[float], q_hi: Sequence[float], lower: Sequence[float],
+            upper: Sequence[float], behaviour: Sequence[int]
+            ) -> tuple[list[float], list[float]] | None:
+    """The open box of points whose way to the subgoal meets the obstruction, or None.
+
+    The way of a point p is the box from p to the subgoal's nearest point: along an increasing
+    sensor [p, max(p, lower)], a decreasing one [min(p, upper), p], the others at p.
+    """
+    lo, hi = [], []
+    for b, ql, qh, gl, gh in zip(behaviour, q_lo, q_hi, lower, upper):
+        if b > 0:  # p < qh and max(p, gl) > ql
+            lo.append(-math.inf if ql < gl else ql)
+            hi.append(qh)
+        elif b < 0:  # p > ql and min(p, gh) < qh
+            lo.append(ql)
+            hi.append(math.inf if qh > gh else qh)
+        else:
+            lo.append(ql)
+            hi.append(qh)
+        if not lo[-1] < hi[-1]:
+            return None
+    return lo, hi
+
+
+def _sweep_diagonal(lower: Sequence[float], upper: Sequence[float], behaviour: Sequence[int],
+                    obstructions: Sequence[_Obstruction], clearance: float = 0.0
+                    ) -> list[tuple[tuple[float, ...], tuple[float, ...]]]:
+    """Swept OQBs of the box [lower, upper] for a behaviour changing one or more sensors.
+
+    The paper's extension of the subgoal less the obstructions' shadows (``_shadow``), cut into
+    boxes: a piece meeting a shadow is replaced by its parts beside it, sensor by sensor in
+    order (the part beyond a shadow's far face along a changing sensor is the sweep's reach and
+    keeps no clearance; the other parts keep ``clearance`` from the shadow). Pieces inside the
+    subgoal are left out; at most ``_MOST_DIAGONAL_PIECES``, in a fixed order.
+    """
+    dim = len(lower)
+    ext_lo = [lo if b <= 0 else -math.inf for b, lo in zip(behaviour, lower)]
+    ext_hi = [hi if b >= 0 else math.inf for b, hi in zip(behaviour, upper)]
+    shadows = []
+    for q_lo, q_hi in obstructions:
+        shade = _shadow(q_lo, q_hi, lower, upper, behaviour)
+        if shade is not None and all(a < sh and b > sl for a, b, sl, sh in
+                                     zip(ext_lo, ext_hi, *shade)):
+            shadows.append(shade)
+    out: list[tuple[tuple[float, ...], tuple[float, ...]]] = []
+    stack = [(ext_lo, ext_hi, 0)]
+    while stack and len(out) < _MOST_DIAGONAL_PIECES:
+        lo, hi, first = stack.pop()
+        hit = None
+        for k in range(first, len(shadows)):
+            s_lo, s_hi = shadows[k]
+            if all(a < sh and b > sl for a, b, sl, sh in zip(lo, hi, s_lo, s_hi)):
+                hit = k
+                break
+        if hit is None:
+            if not all(gl <= a and b <= gh for a, b, gl, gh in zip(lo, hi, lower, upper)):
+                out.append((tuple(lo), tuple(hi)))
+            continue
+        s_lo, s_hi = shadows[hit]
+        rest_lo, rest_hi = lo.copy(), hi.copy()
+        parts = []
+        for j in range(dim):  # the piece minus the shadow, as disjoint boxes
+            b = behaviour[j]
+            if s_lo[j] > rest_lo[j]:
+                part_hi = rest_hi.copy()
+                part_hi[j] = s_lo[j] - (0.0 if b < 0 else clearance)
+                if part_hi[j] >= rest_lo[j]:
+                    parts.append((rest_lo.copy(), part_hi))
+                rest_lo[j] = s_lo[j]
+            if s_hi[j] < rest_hi[j]:
+                part_lo = rest_lo.copy()
+                part_lo[j] = s_hi[j] + (0.0 if b > 0 else clearance)
+                if part_lo[j] <= rest_hi[j]:
+                    parts.append((part_lo, rest_hi.copy()))
+                rest_hi[j] = s_hi[j]
+        for part_lo, part_hi in reversed(parts):  # popped in the order made
+            stack.append((part_lo, part_hi, hit + 1))
+    return out
+
+
 def _sort_obstructions(boxes: Sequence[tuple[tuple[float, ...], tuple[float, ...]]], axis: int,
                        sign: int) -> tuple[tuple[tuple[float, ...], tuple[float, ...]], ...]:
     """Obstructions nearest first for a sweep against ``sign`` (stable, so deterministic)."""
@@ -187,20 +285,26 @@ def backproject_sweep(goal: Box, model: Model, action: str, behaviour: Behaviour
                       clearance: float = 0.0) -> list[Box]:
     """Swept OQBs of ``goal`` for the regions of ``action`` that show ``behaviour``.
 
-    The behaviour must change one sensor. The goal's extension against the motion is cut at the
+    For a behaviour that changes several sensors, ``_sweep_diagonal`` (module docstring). For
+    one that changes one sensor: the goal's extension against the motion is cut at the
     nearest region of the same action with another behaviour (its interior) whose cross-section
     meets it, and split where such a region covers only part of the cross-section; the parts
     swept on past it keep ``clearance`` from its sides. The action's regions are taken to cover
     the whole space (PLS leaves do); space they leave uncovered does not obstruct. Pieces lying
     inside the goal are left out (they make no progress).
     """
-    axis_sign = _single_axis(behaviour)
-    if axis_sign is None:
+    if not any(behaviour):
         raise InvalidParameterError(
-            f'a swept OQB needs a behaviour that changes one sensor, got {behaviour}')
+            f'a swept OQB needs a behaviour that changes a sensor, got {behaviour}')
     regions = model.get(action)
     if regions is None:
         raise InvalidParameterError(f'unknown action {action!r}; the model has {sorted(model)}')
+    axis_sign = _single_axis(behaviour)
+    if axis_sign is None:
+        return [Box(lo, hi) for lo, hi in _sweep_diagonal(
+            goal.lower, goal.upper, behaviour,
+            [(r.box.lower, r.box.upper) for r in regions
+             if tuple(r.behaviour) != tuple(behaviour)], clearance)]
     axis, sign = axis_sign
     obstructions = _sort_obstructions([(r.box.lower, r.box.upper) for r in regions
                                        if tuple(r.behaviour) != tuple(behaviour)], axis, sign)
