@@ -234,6 +234,7 @@ class GinkoSession:
         overrides = {k: dict(v) for k, v in (overrides or {}).items()}
         if world:
             overrides.setdefault('ginko_sim', {})['world'] = world
+            self._world_initial_model(world, overrides)
         overrides.setdefault('ginko_learner', {})['run_dir'] = str(self.out)
         self.robot_run = self._robot_run(robot, resume, overrides)
         sim_as_robot = overrides.get('ginko_sim', {}).get('standard_interfaces') is True
@@ -280,6 +281,21 @@ class GinkoSession:
         for node, values in run.overrides.items():
             overrides[node] = {**values, **overrides.get(node, {})}
         return run
+
+    def _world_initial_model(self, world: str, overrides: dict) -> None:
+        """A shipped world's own initial model for the learner (``ranges``: six sensors),
+        unless the overrides or the params file name one."""
+        import yaml
+
+        from ginko_learner.initial_model import (default_initial_model_path,
+                                                 initial_model_path_for_world)
+        own = initial_model_path_for_world(world)
+        learner = overrides.setdefault('ginko_learner', {})
+        section = (yaml.safe_load(self.params.read_text()) or {}).get('ginko_learner') or {}
+        if own == default_initial_model_path() or 'initial_model' in learner or \
+                (section.get('ros__parameters') or {}).get('initial_model'):
+            return
+        learner['initial_model'] = str(own)
 
     @staticmethod
     def _check_params(path: Path) -> None:

@@ -24,6 +24,32 @@ def test_initial_model_names_the_worlds_sensors_in_order_and_its_actions(world: 
     assert sorted(m.actions) == sorted(w.action_names)
 
 
+@pytest.mark.parametrize('world,model', [
+    ('default', 'initial_model.yaml'), ('noisy', 'initial_model.yaml'),
+    ('ranges', 'initial_model_ranges.yaml'), ('diffdrive', 'initial_model_diffdrive.yaml'),
+    ('/some/where/ranges.yaml', 'initial_model.yaml')])
+def test_each_shipped_world_names_its_own_initial_model(world: str, model: str) -> None:
+    from ginko_learner.initial_model import initial_model_path_for_world
+    assert initial_model_path_for_world(world).name == model
+
+
+def test_a_session_on_a_world_gives_the_learner_the_worlds_initial_model(tmp_path) -> None:
+    """``scripts/ginko run --world ranges`` learns six sensors; a named model still wins."""
+    from ginko_commander.session import GinkoSession
+
+    def learner(**kwargs):
+        session = GinkoSession(out=tmp_path / 'run', **kwargs)
+        return next(n.parameters for n in session.nodes if n.name == 'ginko_learner')
+
+    assert Path(learner(world='ranges')['initial_model']).name == 'initial_model_ranges.yaml'
+    assert 'initial_model' not in learner(world='noisy')
+    assert learner(world='ranges', overrides={'ginko_learner': {'initial_model': 'mine.yaml'}}
+                   )['initial_model'] == 'mine.yaml'
+    params = tmp_path / 'params.yaml'
+    params.write_text('ginko_learner:\n  ros__parameters:\n    initial_model: mine.yaml\n')
+    assert 'initial_model' not in learner(world='ranges', params=params)
+
+
 def test_diffdrive_initial_model_is_one_all_space_region_per_action() -> None:
     model = load_initial_model(CONFIG / 'initial_model_diffdrive.yaml')
     assert model.actions == ('forward', 'backward', 'turn_left', 'turn_right')
