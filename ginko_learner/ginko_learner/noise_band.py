@@ -25,7 +25,8 @@ from typing import NamedTuple, Sequence, Union
 
 import numpy as np
 
-from ginko_learner.errors import DimensionMismatchError, InvalidDataError, InvalidParameterError
+from ginko_learner.behaviour import check_dead_band
+from ginko_learner.errors import InvalidDataError, InvalidParameterError
 
 __all__ = ['AUTO', 'BAND_SIGMAS', 'MIN_BAND', 'MIN_SAMPLES', 'NoiseEstimate', 'WARMUP_STEPS',
            'estimate_noise', 'requested_band']
@@ -125,20 +126,10 @@ def requested_band(dead_band: Union[float, Sequence[float], np.ndarray], dim: in
         DimensionMismatchError: a per-sensor band of the wrong length.
     """
     try:
-        band = np.asarray(dead_band, dtype=float)
+        raw = np.asarray(dead_band, dtype=float)
     except (TypeError, ValueError) as err:
         raise InvalidParameterError(
             f'dead band must be a number or a sequence of numbers; got {dead_band!r}') from err
-    if band.ndim == 0:
-        band = np.full(dim, float(band))
-    elif band.ndim != 1:
-        raise InvalidParameterError(
-            f'dead band must be a scalar or 1-D; got an array of shape {band.shape}')
-    elif band.shape[0] != dim:
-        raise DimensionMismatchError(
-            f'dead band has {band.shape[0]} entries but the data have {dim} sensors')
-    if np.isnan(band).any():
-        raise InvalidParameterError(
-            f'dead band must be a number (< 0: found from data); got {band.tolist()}')
-    auto = band < 0
-    return np.where(auto, MIN_BAND, band), auto
+    auto = raw < 0  # NaN is not: check_dead_band refuses it
+    band = check_dead_band(np.where(auto, MIN_BAND, raw), dim)
+    return band, np.broadcast_to(auto, band.shape).copy()
