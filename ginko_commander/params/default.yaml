@@ -13,7 +13,7 @@ ginko_learner:
     consistency: active           # active | passive
     boundary: conservative        # conservative | liberal
     passive_interval: 100
-    dead_band: 1.0e-06
+    dead_band: -1.0               # -1: each sensor's noise band found from its data; >= 0 sets it
     significance: bonferroni      # bonferroni (ours) | fixed (the paper: t_alpha as given)
     t_alpha: 1.0                  # the fixed confidence factor (with significance: fixed)
     split_ranking: null_error     # null_error (ours) | dissimilarity (the paper's d)

@@ -4,7 +4,8 @@
 experiences: the paper's two repartitioning parameters (``repartitioning``: complete or
 incremental; ``consistency``: active or passive checking) and its two boundary placements
 (``boundary``), and our additions: ``passive_interval`` (when passive checking repartitions:
-the paper leaves it open), ``dead_band`` (how large a change still reads as constant) and
+the paper leaves it open), ``dead_band`` (how large a change still reads as constant; by
+default found from the data, ``ginko_learner.noise_band``; a number >= 0 sets it) and
 ``max_abs_value`` and ``max_change`` (what is no plausible reading:
 ``ginko_learner.plausibility``). PLS's confidence factor and ranking: ``significance``
 (``bonferroni``, ours: ``t_alpha`` corrected for the node's comparisons; ``fixed``: the paper's
@@ -35,6 +36,7 @@ from typing import Any, Mapping, Optional, Union
 import numpy as np
 
 from ginko_learner.errors import InvalidParameterError
+from ginko_learner.noise_band import AUTO
 from ginko_learner.plausibility import Limits
 from ginko_learner.pls import BOUNDARIES, RANKINGS
 
@@ -46,9 +48,11 @@ CONSISTENCIES = ('active', 'passive')
 SIGNIFICANCES = ('bonferroni', 'fixed')
 EXECUTORS = ('ginko_sim', 'ginko_adapter', 'ginko_replay')
 """The nodes that execute steps (the simulator, a robot's adapter) or replay recorded ones."""
-IGNORED = ('sensor_names', 'use_sim_time')
+IGNORED = ('sensor_names', 'use_sim_time', 'dead_band_found', 'noise_sigma_found')
 """Keys a learner's parameters may carry that decide nothing here: the sensor names that
-/ginko/learner/parameters records beside the initial model, and ROS's own ``use_sim_time``."""
+/ginko/learner/parameters records beside the initial model, what an automatic dead band was
+found to be (``dead_band_found``, ``noise_sigma_found``: the learner's report, recomputed when
+the experiences are replayed) and ROS's own ``use_sim_time``."""
 
 
 def parameter_about(description: str, *, choices: tuple[str, ...] = (),
@@ -80,8 +84,9 @@ class LearnerParameters:
     passive_interval: int = field(default=100, metadata=parameter_about(
         'experiences between deferred repartitions in passive mode',
         integer=(1, 1_000_000)))
-    dead_band: Union[float, tuple[float, ...]] = field(default=1e-6, metadata=parameter_about(
-        'largest change of a sensor that still reads as constant', floating=(0.0, 1e6)))
+    dead_band: Union[float, tuple[float, ...]] = field(default=AUTO, metadata=parameter_about(
+        'largest change of a sensor that still reads as constant; -1: found from the data '
+        '(each sensor\'s noise, after the first 200 experiences)', floating=(AUTO, 1e6)))
     significance: str = field(default='bonferroni', metadata=parameter_about(
         'PLS confidence factor: bonferroni (ours: corrected for a node\'s comparisons at '
         'alpha 0.05) or fixed (the paper: t_alpha as given)', choices=SIGNIFICANCES))
@@ -185,15 +190,16 @@ class NodeSettings:
 
 
 def _dead_band(value: Any) -> Union[float, tuple[float, ...]]:
-    """One number, or one per sensor, each >= 0 (what ``check_dead_band`` takes, as floats)."""
+    """One number, or one per sensor, as floats; a negative one (``AUTO``) is found from data."""
     try:
         band = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         band = None
-    if isinstance(value, bool) or band is None or band.ndim > 1 or np.isnan(band).any() or \
-            (band < 0).any():
+    if isinstance(value, bool) or band is None or band.ndim > 1 or np.isnan(band).any():
         raise InvalidParameterError(
-            f'dead_band must be a number >= 0 or a sequence of them; got {value!r}')
+            f'dead_band must be a number >= 0 (or < 0: found from the data) or a sequence of '
+            f'them; got {value!r}')
+    band = np.where(band < 0, AUTO, band)
     return float(band) if band.ndim == 0 else tuple(band.tolist())
 
 
