@@ -52,6 +52,9 @@ from ginko_learner.errors import InvalidDataError, InvalidParameterError
 SHAPES: tuple[str, ...] = ('constant', 'exponential', 'power_law', 'two_phase')
 """The rate shapes compared, simplest first (a tie in QAIC goes to the simpler one)."""
 N_PARAMETERS = {'constant': 1, 'exponential': 2, 'power_law': 3, 'two_phase': 4}
+RATE_RESOLUTION = 1e-9
+"""Decay rates (per step) below this are the fit's numerical zero (over 20,000 steps a factor
+of 1.00002 in the rate)."""
 
 
 @dataclass(frozen=True)
@@ -327,16 +330,16 @@ class DecayJudgement:
             parts.append(f'One exponential is consistent with the data (goodness of fit '
                          f'p = {self.shape_p_value:.2g}, {self.shape_test}).')
         low = min(self.qaic.values())
-        others = ', '.join(f'{_SHAPE_WORDS[k]} +{v - low:.1f}' for k, v in self.qaic.items()
+        others = ', '.join(f'{SHAPE_WORDS[k]} +{v - low:.1f}' for k, v in self.qaic.items()
                            if k != self.best_shape)
         parts.append(f'Of the shapes compared by QAIC (dispersion {self.c_hat:.2f}), '
-                     f'{_SHAPE_WORDS[self.best_shape]} describes the fall best ({others}; '
+                     f'{SHAPE_WORDS[self.best_shape]} describes the fall best ({others}; '
                      'within 2 the simpler shape is taken).')
         return ' '.join(parts)
 
 
-_SHAPE_WORDS = {'constant': 'a constant rate', 'exponential': 'one exponential',
-                'power_law': 'a power law', 'two_phase': 'a two-phase exponential'}
+SHAPE_WORDS = {'constant': 'a constant rate', 'exponential': 'one exponential',
+               'power_law': 'a power law', 'two_phase': 'a two-phase exponential'}
 
 
 def judge_decay(runs: Sequence[Iterable[bool]], *, first_window: int = FIRST_WINDOW
@@ -391,8 +394,8 @@ def judge_decay(runs: Sequence[Iterable[bool]], *, first_window: int = FIRST_WIN
     p_seeds: Optional[float] = None
     if len(finite) >= 2:
         sd = float(np.std(finite, ddof=1))
-        if sd == 0:
-            p_seeds = 0.0 if finite[0] != 0 else 1.0
+        if sd == 0:  # identical seeds: a decay, or none, beyond doubt
+            p_seeds = 0.0 if abs(finite[0]) > RATE_RESOLUTION else 1.0
         else:
             t = float(np.mean(finite)) / (sd / math.sqrt(len(finite)))
             p_seeds = float(2.0 * stats.t.sf(abs(t), len(finite) - 1))
@@ -421,5 +424,5 @@ def _safe_fit(windows: WindowCounts, shape: str) -> Optional[ShapeFit]:
         return None
 
 
-__all__ = ['N_PARAMETERS', 'SHAPES', 'DecayJudgement', 'ShapeFit', 'fit_shape', 'judge_decay',
-           'pure_error_dispersion']
+__all__ = ['N_PARAMETERS', 'SHAPES', 'SHAPE_WORDS', 'DecayJudgement', 'ShapeFit', 'fit_shape',
+           'judge_decay', 'pure_error_dispersion']

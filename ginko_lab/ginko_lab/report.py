@@ -26,6 +26,7 @@ from typing import Any, Callable, Optional, Sequence
 import numpy as np
 
 from ginko_lab.acceptance import acceptance
+from ginko_lab.decay import DecayJudgement, judge_decay
 from ginko_lab.errors import LabError
 from ginko_lab.figures import (FIGURES, figure_final, figure_planning, figure_rate,
                                figure_regions, figure_sequence)
@@ -36,7 +37,10 @@ from ginko_lab.report_markdown import render_markdown
 from ginko_lab.runs import Run, load_run
 from ginko_lab.tasks import TaskCheck, check_tasks, navigate_tasks, task_list, task_summary
 
-__all__ = ['default_out', 'write_report']
+__all__ = ['PROFILES', 'default_out', 'misclassification_keys', 'write_report']
+
+PROFILES = ('default',)
+"""The settings a report can say its runs were made with (``report.json``'s ``profile``)."""
 
 
 def default_out(paths: Sequence[Path]) -> Path:
@@ -74,11 +78,12 @@ def _rate_json(analysis: Any) -> dict[str, Any]:
 
 
 def write_report(run_dirs: Sequence[Path], out: Optional[Path] = None, *, plans: bool = True,
-                 say: Callable[[str], None] = print) -> Path:
+                 profile: str = 'default', say: Callable[[str], None] = print) -> Path:
     """Report one run or pool several (seeds); return the path of report.md.
 
     ``scripts/ginko report RUN... [--out DIR] [--no-plans]`` from Python; ``say`` gets the
-    progress lines.
+    progress lines. ``profile`` names the settings the runs were made with (``report.json``'s
+    ``profile``; only ``'default'`` today).
 
     Raises:
         LabError: a run that cannot be read or learned again, an unusable ``out``.
@@ -90,6 +95,8 @@ def write_report(run_dirs: Sequence[Path], out: Optional[Path] = None, *, plans:
     started = time.monotonic()
     if not run_dirs:
         raise LabError('no run to report')
+    if profile not in PROFILES:
+        raise LabError(f'profile must be one of {PROFILES}, got {profile!r}')
     runs: list[Run] = [load_run(Path(p)) for p in run_dirs]
     for r in runs:
         for note in r.notes:
@@ -132,14 +139,20 @@ def write_report(run_dirs: Sequence[Path], out: Optional[Path] = None, *, plans:
     if live is not None:
         planning['live'] = live
     rates = {key: (planning.get(key) or {}).get('success_rate') for key in (
-        'initial_reactive', 'learned_reactive', 'learned_navigator', 'live')}
+        'initial_reactive', 'learned_reactive', 'learned_navigator', 'initial_navigator',
+        'live')}
+    steps = {key: (planning.get(key) or {}).get('mean_action_steps') for key in (
+        'learned_navigator', 'initial_navigator')}
+    say('judging the decay (overdispersion, seeds, shapes) ...')
+    judgement = _judge(mis_runs)
     nav_learned, nav_source = next(
         ((rates[key], src) for key, src in (('live', 'live'), ('learned_navigator', 'navigator'),
                                             ('learned_reactive', 'offline'))
          if rates[key] is not None), (None, None))
 
     say('drawing figures ...')
-    figure_sequence(out / FIGURES[0], replays[0], world, sensors)
+    figure_sequence(out / FIGURES[0], replays[0], world, sensors,
+                    action=_sequence_action(replays[0].actions))
     figure_final(out / FIGURES[1], replays[0], world, sensors)
     figure_rate(out / FIGURES[2], mis, [window_counts(f) for f in mis_runs],
                 what='misclassification', floor=floor)
@@ -149,6 +162,8 @@ def write_report(run_dirs: Sequence[Path], out: Optional[Path] = None, *, plans:
     if shown.initial or shown.learned:
         bars = {'initial model (fixed)': rates['initial_reactive'],
                 'learned model (fixed)': rates['learned_reactive']}
+        if rates['initial_navigator'] is not None:
+            bars['initial, learning on'] = rates['initial_navigator']
         if rates['learned_navigator'] is not None:
             bars['learned, learning on'] = rates['learned_navigator']
         if rates['live'] is not None:
@@ -161,19 +176,14 @@ def write_report(run_dirs: Sequence[Path], out: Optional[Path] = None, *, plans:
     final_counts = {a: float(np.mean([p.region_counts[-1, j] for p in replays]))
                     for j, a in enumerate(replays[0].actions)}
     data = {
+        'profile': profile,
         'runs': [str(r.folder) for r in runs], 'world': world.name,
         'seeds': [r.seed for r in runs],
         'steps_analysed': n, 'experiences': [len(p.observations) for p in replays],
         'source': [r.source for r in runs], 'offline': [r.offline for r in runs],
         'parameters_source': [r.parameters_source for r in runs],
         'learner': {k: v for k, v in runs[0].parameters.items() if k != 'initial_model'},
-        'misclassification_first_1000': mis.first_rate,
-        'misclassification_last_5000': mis.last_rate,
-        'first_window_steps': mis.first_steps, 'last_window_steps': mis.last_steps,
-        'misclassification_fall': finite(mis.fall),
-        'decay_rate': finite(mis.fit.decay_rate),
-        'decay_rate_ci95': [finite(mis.fit.ci95[0]), finite(mis.fit.ci95[1])],
-        'decay_p_value': finite(mis.fit.p_value),
+        **misclassification_keys(mis, judgement),
         'repartition_decay_rate': finite(rep.fit.decay_rate),
         'repartition_decay_p_value': finite(rep.fit.p_value),
         'regions_initial': float(np.mean([p.region_counts[0].sum() for p in replays])),
@@ -186,6 +196,11 @@ def write_report(run_dirs: Sequence[Path], out: Optional[Path] = None, *, plans:
         'nav_success_learned_navigator': rates['learned_navigator'],
         'nav_success_learned_live': rates['live'],
         'nav_success_initial': rates['initial_reactive'],
+        'nav_success_initial_navigator': rates['initial_navigator'],
+        'nav_steps_learned': steps['learned_navigator'],
+        'nav_steps_initial': steps['initial_navigator'],
+        'plan_success_learned_fixed': rates['learned_reactive'],
+        'plan_success_initial_fixed': rates['initial_reactive'],
         'noise_floor': floor,
         'misclassification': _rate_json(mis), 'repartition': _rate_json(rep),
         'planning': planning, 'learn_seconds': [round(p.learn_seconds, 3) for p in replays],
@@ -194,11 +209,64 @@ def write_report(run_dirs: Sequence[Path], out: Optional[Path] = None, *, plans:
     data['acceptance'] = acceptance(data, world)
     (out / 'report.json').write_text(json.dumps(json_safe(data), indent=2, allow_nan=False)
                                      + '\n')
-    md = render_markdown(data, mis, rep, runs, world)
+    md = render_markdown(data, mis, rep, runs, world, judgement)
     path = out / 'report.md'
     path.write_text(md)
     say(f'report of {len(runs)} run(s) in {time.monotonic() - started:.1f} s: {out}')
     return path
+
+
+def _sequence_action(actions: Sequence[str]) -> str:
+    """The paper's figure shows move_right; a world without it shows its first action."""
+    return 'move_right' if 'move_right' in actions else actions[0]
+
+
+def _judge(mis_runs: Sequence[np.ndarray]) -> Optional[DecayJudgement]:
+    """``judge_decay`` of the misclassifications; None when there is too little to judge."""
+    from ginko_learner.errors import InvalidDataError
+    try:
+        return judge_decay(mis_runs)
+    except InvalidDataError:
+        return None
+
+
+def misclassification_keys(mis: Any, judgement: Optional[DecayJudgement]) -> dict[str, Any]:
+    """report.json's keys of the misclassification rate: its fall, the one-exponential fit
+    (``ginko_lab.analysis``) and the decay judgement (``ginko_lab.decay``; issue 16, item 2),
+    the judgement's keys null when there is too little to judge."""
+    fit = mis.fit
+    keys: dict[str, Any] = {
+        'misclassification_first_1000': mis.first_rate,
+        'misclassification_last_5000': mis.last_rate,
+        'first_window_steps': mis.first_steps, 'last_window_steps': mis.last_steps,
+        'misclassification_fall': finite(mis.fall),
+        'decay_rate': finite(fit.decay_rate),
+        'decay_rate_ci95': [finite(fit.ci95[0]), finite(fit.ci95[1])],
+        'decay_p_value': finite(fit.p_value),
+    }
+    if judgement is None:
+        return {**keys, 'decay_dispersion': None, 'decay_p_value_quasi': None,
+                'decay_p_value_seeds': None, 'decay_shape_p_value': None,
+                'decay_best_shape': None, 'decay_judgement': None}
+    return {**keys,
+        'decay_dispersion': finite(judgement.dispersion),
+        'decay_p_value_quasi': finite(judgement.p_value_quasi),
+        'decay_p_value_seeds': (None if judgement.p_value_seeds is None
+                                else finite(judgement.p_value_seeds)),
+        'decay_shape_p_value': finite(judgement.shape_p_value),
+        'decay_best_shape': judgement.best_shape,
+        'decay_judgement': {
+            'dispersion_seeds': (None if judgement.dispersion_seeds is None
+                                 else finite(judgement.dispersion_seeds)),
+            'c_hat': finite(judgement.c_hat),
+            'p_value_poisson': finite(judgement.p_value_poisson),
+            'shape_test': judgement.shape_test,
+            'delta_qaic': {k: finite(v) for k, v in judgement.delta_qaic().items()},
+            'seed_decay_rates': [finite(v) for v in judgement.seed_decay_rates],
+            'seed_best_shapes': list(judgement.seed_best_shapes),
+            'summary': judgement.summary(),
+        },
+    }
 
 
 def _check_out(out: Path) -> None:
@@ -248,23 +316,32 @@ def _planning(runs: Sequence[Run], replays: Sequence[Replay],
                     shown.initial = checks
                 if k == 0 and key == 'learned_reactive':
                     shown.learned = checks
-        say('navigating the tasks offline with learning on (the planner\'s loop) ...')
-        navigated: list[TaskCheck] = []
+        say('navigating the tasks offline with learning on (the planner\'s loop), from the '
+            'learned and from the initial model ...')
+        navigated: dict[str, list[TaskCheck]] = {'learned_navigator': [],
+                                                 'initial_navigator': []}
         for k, (r, p) in enumerate(zip(runs, replays)):
-            trips = navigate_tasks(p.memory, r.world, task_list(r), seed=r.sim_seed)
-            if trips is None:
-                break
-            navigated.extend(trips)
-            if k == 0:
-                shown.navigated = trips
+            for key, memory in (('learned_navigator', p.memory),
+                                ('initial_navigator', _initial_memory(r, p))):
+                checks = navigate_tasks(memory, r.world, task_list(r), seed=r.sim_seed)
+                if checks is None:
+                    break
+                navigated[key].extend(checks)
+                if k == 0 and key == 'learned_navigator':
+                    shown.navigated = checks
         planning: dict[str, Any] = {key: task_summary(v) for key, v in groups.items()}
-        if navigated:
-            planning['learned_navigator'] = task_summary(navigated)
+        planning.update({key: task_summary(v) for key, v in navigated.items() if v})
         planning['tasks'] = [c.as_dict() for c in groups['learned_reactive']]
     except (LabError, GinkoError) as err:
         say(f'offline plan check skipped: {err}')
         return {'skipped': str(err)}, shown
     return planning, shown
+
+
+def _initial_memory(run: Run, replay_: Replay) -> Any:
+    """A fresh memory holding only the run's initial model, with its learner parameters."""
+    from ginko_learner.replay import memory_from_parameters
+    return memory_from_parameters(run.parameters, replay_.initial_model)
 
 
 def _live(runs: Sequence[Run]) -> Optional[dict[str, Any]]:

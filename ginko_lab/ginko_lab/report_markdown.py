@@ -4,14 +4,16 @@ from __future__ import annotations
 import math
 from typing import Optional, Sequence
 
-from ginko_lab.acceptance import NOISE_TOLERANCE
+from ginko_lab.acceptance import ACCEPT_P, NOISE_TOLERANCE
+from ginko_lab.decay import SHAPE_WORDS, DecayJudgement
 from ginko_lab.figures import FIGURES
 from ginko_lab.runs import Run
 
-__all__ = ['render_markdown']
+__all__ = ['plain_words', 'render_markdown']
 
 
-def render_markdown(data: dict, mis, rep, runs: Sequence[Run], world) -> str:
+def render_markdown(data: dict, mis, rep, runs: Sequence[Run], world,
+                    judgement: Optional[DecayJudgement] = None) -> str:
     """report.md: verdicts first, then the method, figures and tables."""
     acc = data['acceptance']
     seeds = data['seeds']
@@ -34,35 +36,45 @@ def render_markdown(data: dict, mis, rep, runs: Sequence[Run], world) -> str:
 
     def verdict(key: str) -> str:
         entry = acc.get(key, {})
-        if entry.get('applies') is False:
-            return ('PASS' if entry.get('pass') else 'not met') + ' (asked of the exact world)'
-        return 'PASS' if entry.get('pass') else 'FAIL'
+        return 'PASS' if entry.get('pass') else f'FAIL: {entry.get("miss")}'
 
     fit = mis.fit
     lo, hi = fit.ci95
-    lines += ['## Acceptance', '', '| criterion | measured | verdict |', '|---|---|---|']
+    target = acc['rate_falls']['target']
+    lines += ['## Acceptance', '',
+              f'Targets of the {world.name} world (ours; the paper gives no numbers): a fall of '
+              f'at least {target:g}x, the decay significant after accounting for '
+              'overdispersion, the regions growing, and with GINKO\'s navigator at least 95 % '
+              'of the tasks reached, in fewer action steps with the learned model than from the '
+              'initial one.', '',
+              '| criterion | measured | verdict |', '|---|---|---|']
     fall = data['misclassification_fall']
     times = 'inf' if fall is None and mis.last_rate == 0 else _fmt(fall, '.1f')
     lines.append(
-        f'| misclassification rate falls >= 10x from the first {data["first_window_steps"]} '
-        f'to the last {data["last_window_steps"]} steps (pooled) | {_fmt(mis.first_rate)} -> '
-        f'{_fmt(mis.last_rate)} ({times}x) | {verdict("rate_falls_10x")} |')
+        f'| misclassification rate falls >= {target:g}x from the first '
+        f'{data["first_window_steps"]} to the last {data["last_window_steps"]} steps (pooled) | '
+        f'{_fmt(mis.first_rate)} -> {_fmt(mis.last_rate)} ({times}x) | '
+        f'{verdict("rate_falls")} |')
     lines.append(
-        f'| fitted decay rate b > 0 with p < 0.01 against a constant rate | b = '
-        f'{_fmt(fit.decay_rate, ".3e")}/step (95 % CI {_fmt(lo, ".3e")} .. {_fmt(hi, ".3e")}), '
-        f'p = {_fmt(fit.p_value, ".2e")} | {verdict("decay_positive_p_below_0.01")} |')
+        f'| the rate decays, p < 0.01 against a constant rate after accounting for '
+        f'overdispersion (quasi-Poisson) | b = {_fmt(fit.decay_rate, ".3e")}/step, p = '
+        f'{_fmt(data["decay_p_value_quasi"], ".2e")} (dispersion '
+        f'{_fmt(data["decay_dispersion"], ".1f")}; Poisson p = {_fmt(fit.p_value, ".2e")}) | '
+        f'{verdict("decay_p_quasi_below_0.01")} |')
     lines.append(f'| the region count grows | {data["regions_initial"]:.0f} -> '
                  f'{data["regions_final"]:.1f} (mean over seeds) | {verdict("regions_grow")} |')
     if 'nav_learned_at_least_95' in acc:
-        src = {'live': 'live run', 'navigator': 'offline, navigation loop learning on',
-               'offline': 'offline, fixed model'}[data['nav_success_learned_source']]
-        lines.append(f'| after learning, >= 95 % of the navigation tasks succeed ({src}) | '
+        lines.append(f'| after learning, >= 95 % of the navigation tasks reach their goal; '
+                     f'executor: {acc["nav_learned_at_least_95"]["executor"]} | '
                      f'{_pct(data["nav_success_learned"])} | '
                      f'{verdict("nav_learned_at_least_95")} |')
-    if 'nav_initial_fails_most' in acc:
-        lines.append(f'| with the initial model most tasks fail (offline check) | '
-                     f'{_pct(data["nav_success_initial"])} succeed | '
-                     f'{verdict("nav_initial_fails_most")} |')
+    if 'nav_fewer_steps_learned' in acc:
+        lines.append(f'| fewer action steps per task with the learned model than from the '
+                     f'initial one; executor: {acc["nav_fewer_steps_learned"]["executor"]} | '
+                     f'{_fmt(data["nav_steps_learned"], ".1f")} vs '
+                     f'{_fmt(data["nav_steps_initial"], ".1f")} (initial: '
+                     f'{_pct(data["nav_success_initial_navigator"])} reached) | '
+                     f'{verdict("nav_fewer_steps_learned")} |')
     if 'near_noise_floor' in acc:
         lines.append(f'| noisy world: late rate within {NOISE_TOLERANCE:.2f} of the noise floor '
                      f'| {_fmt(mis.last_rate)} vs floor {_fmt(data["noise_floor"])} | '
@@ -82,7 +94,11 @@ def render_markdown(data: dict, mis, rep, runs: Sequence[Run], world) -> str:
               'number of seeds; the 95 % interval of b is the profile-likelihood interval and '
               'the test against a constant rate (b = 0) is the likelihood-ratio test, p from '
               'the chi-square distribution with 1 dof. (No R^2: it means nothing on sparse '
-              'counts.)', '']
+              'counts.) Because window counts of real runs vary far more than Poisson counts '
+              '(errors come in bursts), the decay is then judged by `ginko_lab.decay` (ours): '
+              'the dispersion, a quasi-Poisson test of b = 0, a test of the seeds\' own decay '
+              'rates, the exponential\'s goodness of fit against the seeds\' pure error, and '
+              'constant, exponential, power-law and two-phase shapes compared by QAIC.', '']
     if data['noise_floor'] is not None:
         lines += [f'The noise floor ({_fmt(data["noise_floor"])}) is the Bayes error over the '
                   f'last {data["last_window_steps"]} steps: from each recorded configuration the '
@@ -100,17 +116,16 @@ def render_markdown(data: dict, mis, rep, runs: Sequence[Run], world) -> str:
               '## Every action at the end', '', f'![final partitions]({FIGURES[1]})', '',
               '## Misclassification rate', '', f'![misclassification]({FIGURES[2]})', '']
     lines += _window_table(mis)
-    shape = ('the windows agree with an exponential shape'
-             if fit.deviance_p_value >= 0.01 else
-             'the exponential *shape* is rejected (the fall is faster early and slower late '
-             'than one exponential): read b as the average decay over the run')
-    lines += ['', f'Decay rate b = {_fmt(fit.decay_rate, ".3e")} per step (95 % CI '
-              f'{_fmt(lo, ".3e")} .. {_fmt(hi, ".3e")}), half-life '
+    lines += ['', f'Fitted one exponential: decay rate b = {_fmt(fit.decay_rate, ".3e")} per '
+              f'step (95 % CI {_fmt(lo, ".3e")} .. {_fmt(hi, ".3e")}), half-life '
               f'{_fmt(fit.half_life, ".0f")} steps; likelihood ratio against a constant rate '
-              f'{_fmt(fit.lr_statistic, ".1f")}, p = {_fmt(fit.p_value, ".2e")}. Goodness of '
-              f'fit: deviance {_fmt(fit.deviance, ".1f")} on {fit.deviance_dof} dof, p = '
-              f'{_fmt(fit.deviance_p_value, ".2e")}: {shape}. Per seed (first -> last rate): '
-              + ', '.join(f'{a:.4f} -> {b:.4f}' for a, b in mis.per_run) + '.', '']
+              f'{_fmt(fit.lr_statistic, ".1f")}, p = {_fmt(fit.p_value, ".2e")} assuming Poisson '
+              f'counts; deviance {_fmt(fit.deviance, ".1f")} on {fit.deviance_dof} dof. Per seed '
+              '(first -> last rate): '
+              + ', '.join(f'{a:.4f} -> {b:.4f}' for a, b in mis.per_run) + '.', '',
+              '**What the data show.** ' + plain_words(judgement), '']
+    if judgement is not None:
+        lines += ['In detail: ' + judgement.summary(), '']
     rfit = rep.fit
     same = mis.windows.count == rep.windows.count
     lines += ['## Repartition frequency', '', f'![repartition]({FIGURES[3]})', '']
@@ -140,28 +155,26 @@ def render_markdown(data: dict, mis, rep, runs: Sequence[Run], world) -> str:
                   'replaces it (at most 5). The model stays as the wander left it. *Navigation '
                   'loop*: `ginko_planner.navigation.Navigator`, what the planner node runs '
                   '(plans, reactive monitor, relearning, exploration when stuck), on a copy of '
-                  'the learned memory that learns every step, carried from task to task. The '
-                  'tasks are the run\'s navigation tasks plus ten detours around obstacle A or '
-                  'B.', '',
+                  'the memory that learns every step, carried from task to task, run once from '
+                  'the learned memory and once from a fresh memory holding only the initial '
+                  'model (same tasks, same seed): the like-for-like comparison of the two '
+                  'models under GINKO\'s executor. The tasks are the run\'s navigation tasks '
+                  'plus ten detours around obstacle A or B. *Action steps per task* counts '
+                  'every task (a failed one with the steps it took before it stopped).', '',
                   f'![planning]({FIGURES[5]})', '',
-                  '| model, monitor, cost | tasks | reached | success | plan steps | expected '
-                  'action steps | action steps (reached) | patch plans |',
-                  '|---|---|---|---|---|---|---|---|']
-        for key, name in (('initial_simple', 'initial, simple, steps'),
-                          ('initial_reactive', 'initial, reactive, steps'),
-                          ('learned_simple', 'learned, simple, steps'),
-                          ('learned_reactive', 'learned, reactive, steps'),
-                          ('learned_expected_steps', 'learned, reactive, expected_steps'),
-                          ('learned_navigator', 'learned, navigation loop learning on, '
-                                                'steps')):
+                  '| model | executor | tasks | reached | success | action steps per task | '
+                  'action steps (reached) | patch plans | replans | exploration steps |',
+                  '|---|---|---|---|---|---|---|---|---|---|']
+        for key, model, executor in _PLANNING_ROWS:
             if key not in planning:
                 continue
             s = planning[key]
-            lines.append(f'| {name} | {s["tasks"]} | {s["succeeded"]} | '
-                         f'{_pct(s["success_rate"])} | {_fmt(s["mean_plan_steps"], ".1f")} | '
-                         f'{_fmt(s["mean_expected_steps"], ".1f")} | '
+            lines.append(f'| {model} | {executor} | {s["tasks"]} | {s["succeeded"]} | '
+                         f'{_pct(s["success_rate"])} | '
+                         f'{_fmt(s.get("mean_action_steps"), ".1f")} | '
                          f'{_fmt(s["mean_action_steps_succeeded"], ".1f")} | '
-                         f'{s["patch_plans"]} |')
+                         f'{s["patch_plans"]} | {s.get("replans", 0)} | '
+                         f'{s.get("explore_steps", 0)} |')
         lines += ['']
     if 'live' in planning:
         s = planning['live']
@@ -170,8 +183,46 @@ def render_markdown(data: dict, mis, rep, runs: Sequence[Run], world) -> str:
                   f'steps per task, {s["patch_plans"]} patch plans, {s["replans"]} replans.', '']
     elif 'initial_simple' in planning:
         lines += ['No live navigation tasks in the run (no summary.json tasks): the learned '
-                  'success rate above is the offline check.', '']
+                  'success rate above is the offline '
+                  + ('navigation loop\'s.' if 'learned_navigator' in planning
+                     else 'fixed-model check\'s.'), '']
     return '\n'.join(lines) + '\n'
+
+
+_PLANNING_ROWS = (
+    ('initial_navigator', 'initial', 'navigation loop, learning on'),
+    ('learned_navigator', 'learned', 'navigation loop, learning on'),
+    ('initial_simple', 'initial', 'fixed model, simple monitor'),
+    ('initial_reactive', 'initial', 'fixed model, reactive monitor'),
+    ('learned_simple', 'learned', 'fixed model, simple monitor'),
+    ('learned_reactive', 'learned', 'fixed model, reactive monitor'),
+    ('learned_expected_steps', 'learned', 'fixed model, reactive monitor, expected_steps cost'),
+)
+"""(planning key, model, executor) of the planning table, the navigator's pair first."""
+
+
+def plain_words(judgement: Optional[DecayJudgement],
+                what: str = 'misclassification rate') -> str:
+    """The decay in plain words: whether it is significant, whether it is one exponential."""
+    if judgement is None:
+        return (f'Too few windows or events to judge how the {what} falls (the run is too '
+                'short, or there are no misclassifications after the first window).')
+    sig = judgement.decays and judgement.p_value_quasi < ACCEPT_P and (
+        judgement.p_value_seeds is None or judgement.p_value_seeds < ACCEPT_P)
+    one = judgement.shape_p_value >= ACCEPT_P and judgement.best_shape == 'exponential'
+    if not judgement.decays:
+        head = f'The {what} does not fall over the run.'
+    elif not sig:
+        head = f'The {what} falls, but not significantly once overdispersion is accounted for.'
+    elif one:
+        head = f'The {what} falls significantly, and it falls as one exponential.'
+    elif judgement.best_shape == 'exponential':
+        head = (f'The {what} falls significantly, but one exponential does not fit it well; '
+                'no other shape compared fits better.')
+    else:
+        head = (f'The {what} falls significantly, but not as one exponential: '
+                f'{SHAPE_WORDS[judgement.best_shape]} describes the fall best.')
+    return head
 
 
 def _window_table(analysis) -> list[str]:

@@ -55,6 +55,10 @@ class TaskCheck:
     action_steps: int = 0
     """Action steps executed."""
     patch_plans: int = 0
+    replans: int = 0
+    """Plans after the first (the navigation loop's; 0 in the fixed-model check)."""
+    explore_steps: int = 0
+    """Action steps spent exploring (the navigation loop's; 0 in the fixed-model check)."""
     message: str = ''
     path: list[Any] = field(default_factory=list)
     """Positions visited (true positions of the simulated robot)."""
@@ -159,7 +163,7 @@ def execute_task(sim: Any, model: Any, start: Sequence[float], goal: Any, *,
 def check_tasks(model: Any, world_name: str, tasks: Sequence[Task], *,
                 seed: int = 0, cost: Cost = 'steps', reactive: bool = False) -> list[TaskCheck]:
     """Every task from the centre of the previous task's goal (the first from the start)."""
-    from ginko_planner.oqb import PlanningModel, goal_box
+    from ginko_planner.oqb import PlanningModel
     from ginko_sim.physics import Simulator
     from ginko_sim.world import load_world
     world = load_world(world_name)
@@ -170,19 +174,26 @@ def check_tasks(model: Any, world_name: str, tasks: Sequence[Task], *,
     start: tuple[float, ...] = tuple(world.start)
     axes = position_axes(world)
     for lower, upper in tasks:
-        if len(lower) == 2 and dim != 2:  # a goal on (x, y): every other sensor unbounded
-            lo, hi = [-math.inf] * dim, [math.inf] * dim
-            for k, i in enumerate(axes):
-                lo[i], hi[i] = lower[k], upper[k]
-            goal = goal_box(lo, hi)
-        else:
-            goal = goal_box(lower, upper)
+        goal = _goal(lower, upper, dim, axes)
         if goal.dim != dim or len(world.sensors) != dim:
             raise LabError(f'task goal {lower}..{upper} has {goal.dim} dimensions; the '
                                f'model has {dim} sensors')
         out.append(execute_task(sim, planning, start, goal, cost=cost, reactive=reactive))
         start = tuple(0.5 * (a + b) for a, b in zip(lower, upper))
     return out
+
+
+def _goal(lower: Sequence[float], upper: Sequence[float], dim: int,
+          axes: Sequence[int]) -> Any:
+    """A task's goal box: one bound per sensor as given, or bounds on (x, y) alone with every
+    other sensor unbounded."""
+    from ginko_planner.oqb import goal_box
+    if len(lower) == 2 and dim != 2:
+        lo, hi = [-math.inf] * dim, [math.inf] * dim
+        for k, i in enumerate(axes):
+            lo[i], hi[i] = lower[k], upper[k]
+        return goal_box(lo, hi)
+    return goal_box(lower, upper)
 
 
 def position_axes(world: Any) -> tuple[int, int]:
@@ -206,7 +217,6 @@ def navigate_tasks(memory: Any, world_name: str, tasks: Sequence[Task], *,
     except ImportError:
         return None
     from ginko_learner.errors import GinkoError
-    from ginko_planner.oqb import goal_box
     from ginko_sim.physics import Simulator
     from ginko_sim.world import load_world
     world = load_world(world_name)
@@ -225,10 +235,7 @@ def navigate_tasks(memory: Any, world_name: str, tasks: Sequence[Task], *,
     axes = position_axes(world)
     dim = len(world.sensors)
     for lower, upper in tasks:
-        lo, hi = [-math.inf] * dim, [math.inf] * dim
-        for k, i in enumerate(axes):
-            lo[i], hi[i] = lower[k], upper[k]
-        goal = goal_box(lo, hi)
+        goal = _goal(lower, upper, dim, axes)
         config = sim.reset(start)
         path = [sim.position]
         try:
@@ -242,14 +249,21 @@ def navigate_tasks(memory: Any, world_name: str, tasks: Sequence[Task], *,
         out.append(TaskCheck(tuple(start), goal.lower, goal.upper, bool(plans), result.success,
                              plan_steps=int(plans[0]) if plans else 0,
                              action_steps=int(result.steps_taken),
-                             patch_plans=int(result.patch_plans), message=result.message,
+                             patch_plans=int(result.patch_plans),
+                             replans=int(result.replans),
+                             explore_steps=int(result.explore_steps), message=result.message,
                              path=path))
         start = tuple(0.5 * (a + b) for a, b in zip(lower, upper))
     return out
 
 
 def task_summary(checks: Sequence[TaskCheck]) -> dict[str, Any]:
-    """Success rate, mean plan length, action steps and patch plans of checked tasks."""
+    """Success rate, mean plan length, action steps, patch plans, replans and exploration.
+
+    ``mean_action_steps`` is over every task (a failed task counts the steps it took before
+    it stopped), so two arms on the same tasks compare like for like;
+    ``mean_action_steps_succeeded`` only over the tasks that reached their goal.
+    """
     n = len(checks)
     ok = [c for c in checks if c.success]
     planned = [c for c in checks if c.planned]
@@ -262,5 +276,9 @@ def task_summary(checks: Sequence[TaskCheck]) -> dict[str, Any]:
                                 if planned else None),
         'mean_action_steps_succeeded': (float(np.mean([c.action_steps for c in ok])) if ok
                                         else None),
+        'mean_action_steps': (float(np.mean([c.action_steps for c in checks])) if n
+                              else None),
         'patch_plans': int(sum(c.patch_plans for c in checks)),
+        'replans': int(sum(c.replans for c in checks)),
+        'explore_steps': int(sum(c.explore_steps for c in checks)),
     }

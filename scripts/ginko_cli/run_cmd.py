@@ -2,7 +2,9 @@
 the learner learns, then navigate to goal regions through /ginko/navigate, then summarise.
 
 The graph is driven by ``ginko_commander.experiment.run_experiment`` (the ablation's cells run
-the same driver); the report at the end is ``ginko_lab.report``'s.
+the same driver); the report at the end is ``ginko_lab.report``'s, written whether or not every
+task reached its goal. Exit code: 0 every task reached its goal, 1 some did not, 2 bad input
+(a one-line error).
 """
 from __future__ import annotations
 

@@ -63,6 +63,7 @@ def test_killed_learner_is_restarted_and_restores_every_acknowledged_experience(
             return status if status is not None and status.experiences >= steps else None
 
         before = _wait(acknowledged, 30, 'the learner to acknowledge every step')
+        assert before.experiences == steps  # the graph is idle: only these steps were taken
         model_before = c.get_model().model
         pid = up.session()['nodes']['ginko_learner']['pid']
         os.kill(pid, signal.SIGKILL)
@@ -72,7 +73,7 @@ def test_killed_learner_is_restarted_and_restores_every_acknowledged_experience(
         assert restarted
         model_after = _wait(lambda: (lambda r: r.model if r.success else None)(
             c.get_model()), 60, 'the restarted learner to answer')
-        assert model_after.experiences >= before.experiences
+        assert model_after.experiences == before.experiences
         assert len(model_after.regions) == len(model_before.regions)
         assert [(r.action, list(r.behaviour), r.data_count) for r in model_after.regions] == \
             [(r.action, list(r.behaviour), r.data_count) for r in model_before.regions]
@@ -80,10 +81,12 @@ def test_killed_learner_is_restarted_and_restores_every_acknowledged_experience(
         _until_learning(c)
         learned = c.learner_status().experiences
         assert c.execute('move_up', 10).success
-        _wait(lambda: (c.spin(0.1), c.learner_status())[1].experiences >= learned + 10, 30,
-              'the restarted learner to learn on')
+        _wait(lambda: _caught_up(c), 30, 'the restarted learner to learn on')
+        final = c.learner_status().experiences
+        assert final == learned + 10
     journal = list(read_journal(up.out / 'memory' / 'experiences.jsonl'))
-    assert len(journal) >= steps + 10
+    # every acknowledged step journaled once: the 165, the probe learned, the 10 after it
+    assert len(journal) == final > steps + 10
     assert [e.step for e in journal] == sorted(e.step for e in journal)
     assert up.stop() == 0
 

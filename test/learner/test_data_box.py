@@ -80,7 +80,6 @@ def test_data_box_survives_save_and_load(tmp_path):
 
 
 def test_region_messages_carry_the_data_box():
-    pytest.importorskip('ginko_msgs.msg')
     from ginko_learner.conversions import region_from_msg, region_to_msg
     with_data = CharacteristicRegion('up', 3, Box((0.0, -1.0), (2.0, 1.0)), (0, 1),
                                      data_count=4, support=3, change_mean=(0.0, 0.2),

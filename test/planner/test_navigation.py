@@ -49,7 +49,7 @@ def test_navigation_learns_its_way_around_both_obstacles_with_a_tree_learner(
 @pytest.mark.parametrize('block', [False, True])
 @pytest.mark.parametrize('seed', [0, 3])
 def test_navigation_learns_its_way_with_the_real_region_memory(default_world, block, seed):
-    memory = pytest.importorskip('ginko_learner.memory')
+    from ginko_learner import memory
     learner = memory.RegionMemory(['x', 'y'], NOMINAL)
     world = default_world((1.0, 1.0), block=block)
     results = three_trips(world, learner, seed)

@@ -384,7 +384,7 @@ def _final_plan_ok(memory) -> tuple[bool, str]:
 @pytest.mark.slow
 @pytest.mark.parametrize('seed', range(8))
 def test_three_trips_in_the_pymunk_world_leave_a_plan_valid_in_it(seed):
-    pytest.importorskip('pymunk')
+    import pymunk  # noqa: F401  (pinned: a missing pymunk fails the test)
     memory, results = _three_trips(seed)
     assert [r.success for r in results] == [True] * 3, [r.message for r in results]
     assert FAR.contains(results[-1].final_configuration)
@@ -396,7 +396,7 @@ def test_three_trips_in_the_pymunk_world_leave_a_plan_valid_in_it(seed):
 def test_three_trips_leave_a_valid_plan_for_most_seeds():
     """Measured: 22 of seeds 0..23 (45 of 0..47); the paper's loop without optimism and
     clearance: 3 of 24. The rest believe in a gap no trip tested (under A, say)."""
-    pytest.importorskip('pymunk')
+    import pymunk  # noqa: F401  (pinned: a missing pymunk fails the test)
     good = trips = 0
     for seed in range(24):
         memory, results = _three_trips(seed)

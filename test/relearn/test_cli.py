@@ -49,7 +49,10 @@ def test_relearn_of_a_run_folder_reproduces_the_live_learners_memory(bag_of_reco
     assert summary['relearns_applied'] == 2 and summary['parameters_source'] == 'bag'
     assert summary['regions_total'] == recording.memory.n_regions()
     assert summary['bulk_read'] and summary['vectorised'] and summary['obstacles'] == 2
-    assert summary['experiences_per_s'] > 0 and summary['seconds'] > 0
+    # the rate is the experiences over the learning time (both as printed, rounded)
+    assert summary['seconds'] > 0
+    assert summary['experiences_per_s'] == pytest.approx(
+        summary['experiences'] / summary['seconds'], rel=5e-3, abs=0.05)
     model = json.loads((folder / 'model.json').read_text())
     assert model['actions'] == list(recording.memory.actions)
     for action in recording.memory.actions:

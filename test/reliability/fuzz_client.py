@@ -7,7 +7,9 @@ Each request has an expectation: ``fail`` (malformed: success false and a messag
 and a message when it fails). After the first W requests are answered it prints
 ``{"event": "warmup", ...}`` and waits for a line on stdin (the test reads the planner's memory
 meanwhile); at the end it prints ``{"event": "done", ...}`` with every lost or wrong answer.
-A request not answered within --timeout seconds is lost: it is never sent again.
+A request not answered within --timeout seconds is lost: it is never sent again. Every
+successful answer's plan is checked against the model (/ginko/get_model, fetched once: the
+graph is idle): a chain of OQBs from the start into the goal (``plan_problem``).
 
 --goals G draws valid goals from a pool of G (starts stay random): the planner caches what it
 derived from each goal (ginko_planner.oqb: 64 goal trees, up to 200,000 swept OQBs per planning
@@ -218,8 +220,52 @@ def describe(fields: dict) -> dict:
     return out
 
 
-def judge(expect: str, fields: dict, response) -> str | None:
-    """What is wrong with an answer, or None."""
+def _inside(inner, outer) -> bool:
+    """Box ``inner`` lies in box ``outer`` (message boxes, closed)."""
+    return (len(inner.lower) == len(outer.lower)
+            and all(o <= i for i, o in zip(inner.lower, outer.lower))
+            and all(i <= o for i, o in zip(inner.upper, outer.upper)))
+
+
+def plan_problem(model: dict | None, fields: dict, response) -> str | None:
+    """What keeps a successful answer from being a plan on ``model`` into the goal, or None.
+
+    The start lies in the first step's OQB; every later step's OQB contains the region the
+    previous step ends in (its next region); the last next region lies in the goal asked for;
+    every step names a region of its action in the model whose behaviour is the step's
+    expected behaviour and which meets the step's OQB."""
+    steps = list(response.steps)
+    start = list(response.start)
+    goal_lower, goal_upper = list(fields['goal_lower']), list(fields['goal_upper'])
+    if not steps:
+        inside = all(lo <= v <= hi for v, lo, hi in zip(start, goal_lower, goal_upper))
+        return None if inside else f'empty plan but the start {start} is not in the goal'
+    first = steps[0].oqb
+    if not all(lo <= v <= hi for v, lo, hi in zip(start, first.lower, first.upper)):
+        return f'the start {start} is not in the first OQB'
+    for k, step in enumerate(steps):
+        if k and not _inside(steps[k - 1].next_region, step.oqb):
+            return f'step {k}: its OQB does not contain the next region of step {k - 1}'
+        if model is not None:
+            region = next((r for r in model.get(step.action, ()) if r.id == step.region_id),
+                          None)
+            if region is None:
+                return f'step {k}: {step.action}#{step.region_id} is not in the model'
+            if tuple(region.behaviour) != tuple(step.expected_behaviour):
+                return (f'step {k}: behaviour {list(step.expected_behaviour)} is not that of '
+                        f'{step.action}#{step.region_id} {list(region.behaviour)}')
+            if any(max(a, c) > min(b, d) for a, b, c, d in zip(
+                    region.box.lower, region.box.upper, step.oqb.lower, step.oqb.upper)):
+                return f'step {k}: {step.action}#{step.region_id} does not meet the OQB'
+    last = steps[-1].next_region
+    if not (all(g <= v for v, g in zip(last.lower, goal_lower))
+            and all(v <= g for v, g in zip(last.upper, goal_upper))):
+        return 'the last next region is not inside the goal'
+    return None
+
+
+def judge(expect: str, fields: dict, response, model: dict | None = None) -> str | None:
+    """What is wrong with an answer, or None (a successful answer's plan is checked)."""
     if expect == 'fail':
         if response.success:
             return 'malformed request answered with success true'
@@ -232,7 +278,22 @@ def judge(expect: str, fields: dict, response) -> str | None:
             return f'answer planned from {list(response.start)}, not the start given'
     elif not response.success and not response.message.strip():
         return 'refused without a message'
+    if response.success:
+        return plan_problem(model, fields, response)
     return None
+
+
+def fetch_model(node, executor) -> dict | None:
+    """The learner's model (/ginko/get_model): the graph is idle, so it is the one planned on."""
+    from ginko_learner.conversions import model_from_msg
+    from ginko_msgs.srv import GetModel
+    client = node.create_client(GetModel, '/ginko/get_model')
+    if not client.wait_for_service(timeout_sec=30.0):
+        return None
+    future = client.call_async(GetModel.Request())
+    executor.spin_until_future_complete(future, timeout_sec=30.0)
+    result = future.result() if future.done() else None
+    return model_from_msg(result.model) if result is not None and result.success else None
 
 
 def main() -> int:
@@ -271,12 +332,16 @@ def main() -> int:
                 return 1
             time.sleep(0.5)
 
+        model = fetch_model(node, executor)
+        if model is None:
+            print(json.dumps({'event': 'error', 'message': '/ginko/get_model did not answer'}))
+            return 1
         fuzzer = Fuzzer(args.seed, args.goals)
         pending: dict[int, tuple] = {}  # index -> (kind, expect, fields, sent_at, future)
         kinds: dict[str, int] = {}
         lost: list[dict] = []
         wrong: list[dict] = []
-        counts = {'sent': 0, 'answered': 0, 'lost': 0, 'wrong': 0}
+        counts = {'sent': 0, 'answered': 0, 'lost': 0, 'wrong': 0, 'plans_checked': 0}
         latencies: list[float] = []
         started = time.monotonic()
         warmup_done = args.warmup <= 0
@@ -294,7 +359,8 @@ def main() -> int:
                         continue
                     counts['answered'] += 1
                     latencies.append(now - sent_at)
-                    problem = judge(expect, fields, response)
+                    problem = judge(expect, fields, response, model)
+                    counts['plans_checked'] += bool(response.success)
                     if problem:
                         counts['wrong'] += 1
                         if len(wrong) < 40:

@@ -1,6 +1,7 @@
 """10,000 random /ginko/plan requests, most of them malformed, eight in flight: every one is
-answered (malformed ones with success false and a reason, valid ones with a plan), the planner's
-memory stays bounded and it is the same process at the end."""
+answered (malformed ones with success false and a reason, valid ones with a plan that is a chain
+of OQBs on the model from the start into the goal), the planner's memory stays bounded and it
+is the same process at the end."""
 from __future__ import annotations
 
 import json
@@ -57,7 +58,8 @@ def test_fuzzed_plan_requests_are_all_answered_and_the_planner_survives(ginko_up
     assert done['sent'] == REQUESTS, done
     assert done['lost'] == 0, done['lost_requests']
     assert done['answered'] == REQUESTS, report
-    assert done['wrong'] == 0, done['wrong_answers']
+    assert done['wrong'] == 0, done['wrong_answers']  # every plan a chain of OQBs on the model
+    assert done['plans_checked'] >= done['kinds'].get('valid', 0), done
     # Every kind of fault was tried, and valid requests were mixed in.
     kinds = done['kinds']
     assert kinds.get('valid', 0) > REQUESTS // 10, kinds

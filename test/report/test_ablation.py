@@ -14,13 +14,27 @@ def graph_missing() -> list[str]:
     return [m for m in GRAPH if importlib.util.find_spec(m) is None]
 
 
+def _learned_here(cell_dir, steps: int) -> tuple[list[bool], int]:
+    """The cell's wander misclassifications and final regions, learning its journal in a
+    memory made from its recorded learner parameters (not through ginko_lab.replay)."""
+    from ginko_lab.runs import load_run
+    from ginko_learner.journal import read_journal
+    from ginko_learner.replay import apply_relearn, memory_from_parameters
+    memory = memory_from_parameters(load_run(cell_dir).parameters)
+    flags = []
+    for entry in read_journal(cell_dir / 'memory' / 'experiences.jsonl'):
+        if isinstance(entry, dict):  # a relearn the navigator asked for
+            apply_relearn(memory, entry['relearn'])
+        else:
+            flags.append(memory.observe(entry.before, entry.action, entry.after).misclassified)
+    return flags[:steps], memory.n_regions()
+
+
 @pytest.mark.ros
 @pytest.mark.slow
 def test_ablation_runs_cells_in_parallel_on_their_own_domains_and_writes_one_table(
         ginko, ros_domain, tmp_path):
-    missing = graph_missing()
-    if missing:
-        pytest.skip(f'the node graph is not complete yet: {missing}')
+    assert not graph_missing(), 'the node graph is not installed'
     out = tmp_path / 'ablation'
     # two job slots: this test's domain and the next one of its band
     cells = 'conservative-incremental-active,liberal-complete-passive'
@@ -38,9 +52,14 @@ def test_ablation_runs_cells_in_parallel_on_their_own_domains_and_writes_one_tab
                                              'liberal-complete-passive'}
     for row in rows:
         assert row['ok'] == '1'
-        assert 0.0 <= float(row['misclassification_final']) <= 1.0
-        assert float(row['regions_final']) >= 4
-        assert float(row['learn_seconds']) > 0
+        # the cell's journal learned here, step by step, gives the table's figures exactly
+        cell_dir = out / 'default' / row['strategy'] / 'seed0'
+        flags, regions = _learned_here(cell_dir, 300)
+        assert float(row['misclassification_final']) == pytest.approx(
+            sum(flags[-75:]) / 75, abs=5e-5)  # the last quarter of a short wander
+        assert float(row['regions_final']) == regions > 4
+        cell = json.loads((cell_dir / 'cell.json').read_text())
+        assert 0 < float(row['learn_seconds']) == pytest.approx(cell['learn_seconds'], abs=5e-3)
     with open(out / 'cost.csv', newline='') as f:
         costs = {r['cost'] for r in csv.DictReader(f)}
     assert costs == {'steps', 'expected_steps'}

@@ -15,6 +15,13 @@ from ginko_learner.errors import InvalidDataError, InvalidParameterError
 from ginko_learner.memory import Observation
 
 
+def most_failures(n: int, p: float) -> int:
+    """The most of ``n`` independent trials failing with probability ``p`` that a correct method
+    shows but in one repetition of a thousand (the binomial's 99.9 % quantile)."""
+    from scipy import stats
+    return int(stats.binom.ppf(0.999, n, p))
+
+
 def decaying_runs(rng: np.random.Generator, *, a: float, b: float, steps: int,
                   seeds: int) -> list[np.ndarray]:
     """Event flags per step, P(event at t) = a exp(-b t): a thinned Poisson process."""
@@ -92,7 +99,7 @@ def test_deviance_accepts_exponential_data_and_rejects_a_power_law_shape():
             decaying_runs(rng, a=0.05, b=1 / 3000, steps=20000, seeds=5)))
         assert fit.deviance_dof == 9
         rejected += fit.deviance_p_value < 0.01
-    assert rejected <= 3
+    assert rejected <= most_failures(30, 0.01)
     t = np.arange(20000)
     runs = [rng.random(20000) < 0.3 / (1 + t / 20) for _ in range(5)]
     fit = fit_exponential_decay(pooled_window_counts(runs))
@@ -112,9 +119,10 @@ def test_fit_recovers_the_decay_rate_within_its_interval_most_of_the_time():
         estimates.append(fit.decay_rate)
         covered += fit.ci95[0] <= b_true <= fit.ci95[1]
         significant += fit.p_value < 0.01
-    assert covered / reps >= 0.85  # nominal 95 %
+    assert reps - covered <= most_failures(reps, 0.05)  # nominal 95 %
     assert significant == reps
-    assert np.median(estimates) == pytest.approx(b_true, rel=0.1)
+    # the median of 60 estimates, each with a standard error of some 4 %
+    assert np.median(estimates) == pytest.approx(b_true, rel=0.03)
 
 
 def test_fit_recovers_a_fast_decay_from_sparse_counts():
@@ -127,7 +135,7 @@ def test_fit_recovers_a_fast_decay_from_sparse_counts():
         assert fit.events < 200
         covered += fit.ci95[0] <= b_true <= fit.ci95[1]
         assert fit.p_value < 0.01
-    assert covered >= 34
+    assert 40 - covered <= most_failures(40, 0.05)
 
 
 def test_constant_rate_is_not_called_a_decay_most_of_the_time():
@@ -139,7 +147,38 @@ def test_constant_rate_is_not_called_a_decay_most_of_the_time():
         fit = fit_exponential_decay(pooled_window_counts(runs))
         rejected += fit.p_value <= 0.01
         assert fit.ci95[0] < fit.ci95[1]
-    assert rejected / reps <= 0.07  # nominal 1 %
+    assert rejected <= most_failures(reps, 0.01)  # nominal 1 %
+
+
+def clustered_runs(rng: np.random.Generator, *, steps: int = 20000, seeds: int = 5,
+                   burst_rate: float = 4e-4, burst: int = 8) -> list[np.ndarray]:
+    """A constant rate whose events come in bursts (a burst starts with ``burst_rate`` per step
+    and flags ``burst`` steps in a row), as a robot's errors do when it meets a new face."""
+    runs = []
+    for _ in range(seeds):
+        flags = np.zeros(steps, dtype=bool)
+        for start in np.flatnonzero(rng.random(steps) < burst_rate):
+            flags[start:start + burst] = True
+        runs.append(flags)
+    return runs
+
+
+def test_clustered_events_fool_the_poisson_test_but_not_the_overdispersed_ones():
+    """No decay, but bursts: the Poisson likelihood-ratio test calls a decay far more often than
+    its nominal 1 %, the quasi-Poisson and seed-level tests (ginko_lab.decay) do not."""
+    from ginko_lab.decay import judge_decay
+    rng = np.random.default_rng(17)
+    reps = 40
+    poisson = quasi = seeds = 0
+    for _ in range(reps):
+        verdict = judge_decay(clustered_runs(rng))
+        assert verdict.dispersion > 2  # the bursts show as overdispersion
+        poisson += verdict.p_value_poisson < 0.01
+        quasi += verdict.p_value_quasi < 0.01
+        seeds += verdict.p_value_seeds < 0.01
+    assert poisson > most_failures(reps, 0.01) * 3
+    assert quasi <= most_failures(reps, 0.01)
+    assert seeds <= most_failures(reps, 0.01)
 
 
 def test_fitted_rate_integrates_to_the_observed_total():

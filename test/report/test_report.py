@@ -11,8 +11,71 @@ import pytest
 KEYS = ('seeds', 'misclassification_first_1000', 'misclassification_last_5000', 'decay_rate',
         'decay_rate_ci95', 'decay_p_value', 'regions_final', 'nav_success_learned',
         'nav_success_initial')
+NEW_KEYS = ('profile', 'nav_success_initial_navigator', 'nav_steps_learned', 'nav_steps_initial',
+            'plan_success_learned_fixed', 'plan_success_initial_fixed', 'decay_dispersion',
+            'decay_p_value_quasi', 'decay_p_value_seeds', 'decay_shape_p_value',
+            'decay_best_shape')
 FIGURES = ('partitions_move_right.png', 'partitions_final.png', 'misclassification.png',
            'repartition.png', 'regions.png', 'planning.png')
+
+
+STEPS = 20000
+
+
+def _deterministic_runs(intensity, seeds: int = 5) -> list[np.ndarray]:
+    """Event flags whose counts follow ``intensity`` (the cumulative rate) to within one event:
+    an event wherever the cumulative intensity, shifted by k / seeds for seed k, passes an
+    integer."""
+    t = np.arange(STEPS + 1)
+    out = []
+    for k in range(seeds):
+        level = np.floor(intensity(t) + k / seeds)
+        out.append(np.diff(level) > 0)
+    return out
+
+
+def _keys(runs):
+    from ginko_lab.analysis import analyse_rate
+    from ginko_lab.report import _judge, misclassification_keys
+    return misclassification_keys(analyse_rate(runs), _judge(runs))
+
+
+def test_report_keys_recover_a_known_exponential_decay():
+    a, b = 0.05, 3e-4
+    data = _keys(_deterministic_runs(lambda t: a / b * -np.expm1(-b * t)))
+    assert data['decay_rate'] == pytest.approx(b, rel=0.03)
+    lo, hi = data['decay_rate_ci95']
+    assert lo < b < hi and hi - lo < 0.3 * b
+    assert data['misclassification_first_1000'] == pytest.approx(
+        a * -math.expm1(-b * 1000) / (b * 1000), abs=1 / 1000)
+    assert data['decay_p_value'] < 1e-100
+    assert data['decay_p_value_quasi'] < 1e-6  # F(1, 7): seven windows' worth of dispersion
+    assert data['decay_p_value_seeds'] < 1e-6
+    assert data['decay_dispersion'] < 1  # counts within one event of their expectation
+    assert data['decay_shape_p_value'] > 0.05
+    assert data['decay_best_shape'] == 'exponential'
+
+
+def test_report_keys_of_a_constant_rate_find_no_decay():
+    data = _keys(_deterministic_runs(lambda t: t / 25.0))  # one event every 25 steps
+    assert data['misclassification_first_1000'] == 0.04
+    assert data['misclassification_last_5000'] == 0.04
+    assert data['misclassification_fall'] == 1.0
+    assert data['decay_rate'] == pytest.approx(0.0, abs=1e-7)
+    assert data['decay_p_value'] == pytest.approx(1.0, abs=1e-6)
+    assert data['decay_p_value_quasi'] == pytest.approx(1.0, abs=1e-6)
+    assert data['decay_p_value_seeds'] == 1.0  # every seed's rate is 0 (to 1e-11 per step)
+    assert data['decay_best_shape'] == 'constant'
+
+
+def test_report_keys_are_null_when_there_is_nothing_to_judge():
+    runs = [np.zeros(3000, dtype=bool) for _ in range(2)]
+    runs[0][3] = True  # every event in the first window: the decay rate is unbounded
+    data = _keys(runs)
+    assert data['decay_rate'] is None
+    for key in ('decay_dispersion', 'decay_p_value_quasi', 'decay_p_value_seeds',
+                'decay_shape_p_value', 'decay_best_shape'):
+        assert data[key] is None, key
 
 
 def live_tasks(n_ok: int, n_failed: int) -> list[dict]:
@@ -40,34 +103,85 @@ def assert_png_is_a_picture(path: Path) -> None:
     assert len(np.unique((rgb[::4, ::4] * 255).astype(np.uint8).reshape(-1, 3), axis=0)) > 20
 
 
+def _learned_directly(run: Path):
+    """The run's misclassifications and the memory, learning its journal in a fresh memory."""
+    from ginko_learner.initial_model import load_initial_model
+    from ginko_learner.journal import read_journal
+    from ginko_learner.memory import RegionMemory
+    repo = Path(__file__).resolve().parents[2]
+    model = load_initial_model(repo / 'ginko_learner' / 'config' / 'initial_model.yaml')
+    memory = RegionMemory(model.sensors, model)
+    flags = [memory.observe(e.before, e.action, e.after).misclassified
+             for e in read_journal(run / 'memory' / 'experiences.jsonl')]
+    return flags, memory
+
+
 @pytest.mark.slow
 def test_report_of_one_offline_run_writes_markdown_json_and_legible_figures(
         make_run, ginko, load_json, tmp_path):
+    from ginko_lab.decay import judge_decay
     run = make_run('seed0', seed=0, steps=2000)
     add_live_tasks(run, live_tasks(5, 1))
     result = ginko('report', str(run))
     assert result.returncode == 0, result.stdout + result.stderr
     data = load_json(run / 'report.json')
-    for key in KEYS:
+    for key in KEYS + NEW_KEYS:
         assert key in data, key
+    assert data['profile'] == 'default'
     assert data['seeds'] == [0]
     assert data['steps_analysed'] == 2000
     assert (data['first_window_steps'], data['last_window_steps']) == (500, 500)
-    assert 0 < data['misclassification_first_1000'] < 1
-    assert 0 <= data['misclassification_last_5000'] < data['misclassification_first_1000']
+    flags, _ = _learned_directly(run)
+    assert data['misclassification_first_1000'] == pytest.approx(np.mean(flags[:500]))
+    assert data['misclassification_last_5000'] == pytest.approx(np.mean(flags[1500:2000]))
+    assert data['misclassification_last_5000'] < data['misclassification_first_1000']
+    windows = data['misclassification']['windows']
+    assert windows[0] == {'start': 0, 'end': 25, 'events': sum(flags[:25]), 'steps': 25,
+                          'rate': sum(flags[:25]) / 25}
+    assert [w['events'] for w in windows[1:3]] == [sum(flags[25:50]), sum(flags[50:100])]
+    assert sum(w['events'] for w in windows) == data['misclassification']['events'] == \
+        sum(flags)
+    verdict = judge_decay([flags])
+    assert data['decay_p_value_quasi'] == pytest.approx(verdict.p_value_quasi)
+    assert data['decay_dispersion'] == pytest.approx(verdict.dispersion)
+    assert data['decay_shape_p_value'] == pytest.approx(verdict.shape_p_value)
+    assert data['decay_best_shape'] == verdict.best_shape
+    assert data['decay_p_value_seeds'] is None  # one seed: no seed-level test
     assert data['regions_final'] > data['regions_initial'] == 4
     assert data['nav_success_learned'] == pytest.approx(5 / 6)  # the live tasks
     assert data['nav_success_learned_live'] == pytest.approx(5 / 6)
-    assert 0 <= data['nav_success_learned_offline'] <= 1
-    assert 0 <= data['nav_success_initial'] < 0.5  # the initial model fails most detours
-    assert len(data['decay_rate_ci95']) == 2
-    assert data['misclassification']['windows'][0] == {
-        'start': 0, 'end': 25, 'events': data['misclassification']['windows'][0]['events'],
-        'steps': 25, 'rate': data['misclassification']['windows'][0]['rate']}
-    assert sum(w['events'] for w in data['misclassification']['windows']) == \
-        data['misclassification']['events']
+    # Both models under the same executor on the same 16 tasks (6 of the run, 10 detours).
+    planning = data['planning']
+    for key in ('initial_navigator', 'learned_navigator', 'initial_reactive',
+                'learned_reactive'):
+        assert planning[key]['tasks'] == 16, key
+    assert data['nav_success_initial_navigator'] == \
+        planning['initial_navigator']['succeeded'] / 16
+    assert data['nav_success_learned_navigator'] == \
+        planning['learned_navigator']['succeeded'] / 16
+    assert data['nav_steps_initial'] == planning['initial_navigator']['mean_action_steps']
+    assert data['nav_steps_learned'] == planning['learned_navigator']['mean_action_steps']
+    assert data['plan_success_learned_fixed'] == data['nav_success_learned_offline'] == \
+        planning['learned_reactive']['succeeded'] / 16
+    assert data['plan_success_initial_fixed'] == data['nav_success_initial'] == \
+        planning['initial_reactive']['succeeded'] / 16
+    assert data['nav_success_initial'] < 0.5  # the fixed initial model fails most detours
+    # the navigator learns its way from the bare initial model too (issue 16, item 1)
+    assert data['nav_success_initial_navigator'] > data['nav_success_initial']
+    acc = data['acceptance']
+    assert acc['rate_falls']['target'] == 10.0
+    assert acc['nav_learned_at_least_95'] == {
+        'value': 5 / 6, 'target': 0.95, 'pass': False,
+        'miss': '83.3 % reached, 11.7 points short of 95 %',
+        'executor': acc['nav_learned_at_least_95']['executor']}
+    assert 'live graph' in acc['nav_learned_at_least_95']['executor']
+    assert acc['nav_fewer_steps_learned']['pass'] == (
+        data['nav_steps_learned'] < data['nav_steps_initial'])
     md = (run / 'report.md').read_text()
     assert '## Acceptance' in md and 'Not the acceptance setting' in md
+    assert 'FAIL: 83.3 % reached, 11.7 points short of 95 %' in md
+    assert '**What the data show.** The misclassification rate' in md
+    assert '| initial | navigation loop, learning on | 16 |' in md
     for name in FIGURES:
         assert f'({name})' in md
         assert_png_is_a_picture(run / name)
@@ -108,15 +222,8 @@ def test_report_of_a_folder_without_experiences_is_a_clear_error(ginko, tmp_path
 
 def test_replayed_journal_learns_the_same_counts_as_learning_it_directly(
         make_run, ginko, load_json, tmp_path):
-    from ginko_learner.initial_model import load_initial_model
-    from ginko_learner.journal import read_journal
-    from ginko_learner.memory import RegionMemory
     run = make_run('seed1', seed=1, steps=800)
-    repo = Path(__file__).resolve().parents[2]
-    model = load_initial_model(repo / 'ginko_learner' / 'config' / 'initial_model.yaml')
-    memory = RegionMemory(model.sensors, model)
-    flags = [memory.observe(e.before, e.action, e.after).misclassified
-             for e in read_journal(run / 'memory' / 'experiences.jsonl')]
+    flags, memory = _learned_directly(run)
     result = ginko('report', str(run), '--no-plans')
     assert result.returncode == 0, result.stderr
     data = load_json(run / 'report.json')
@@ -140,11 +247,8 @@ def test_report_of_a_bag_pairs_its_messages_and_uses_its_latched_parameters(
         ginko, load_json, tmp_path):
     from ginko_learner.initial_model import initial_model_from_dict
     from ginko_learner.memory import RegionMemory
-    try:
-        relearn_bench = _bench('relearn_rate')
-        write_bag = relearn_bench.write_bag
-    except (ImportError, AttributeError, FileNotFoundError) as err:
-        pytest.skip(f'no bag writer to make a test bag with: {err}')
+    relearn_bench = _bench('relearn_rate')  # a missing bag writer fails the test
+    write_bag = relearn_bench.write_bag
     run = tmp_path / 'run'
     run.mkdir()
     _, experiences = write_bag(run / 'bag', 600, 5)
