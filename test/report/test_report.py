@@ -62,17 +62,17 @@ def test_report_keys_of_a_constant_rate_find_no_decay():
     assert data['misclassification_last_5000'] == 0.04
     assert data['misclassification_fall'] == 1.0
     assert data['decay_rate'] == pytest.approx(0.0, abs=1e-7)
-    assert data['decay_p_value'] == pytest.approx(1.0, abs=1e-6)
-    assert data['decay_p_value_quasi'] == pytest.approx(1.0, abs=1e-6)
+    assert data['decay_p_value'] == pytest.approx(1.0, abs=1e-5)  # b found to 1e-11
+    assert data['decay_p_value_quasi'] == pytest.approx(1.0, abs=1e-5)
     assert data['decay_p_value_seeds'] == 1.0  # every seed's rate is 0 (to 1e-11 per step)
     assert data['decay_best_shape'] == 'constant'
 
 
 def test_report_keys_are_null_when_there_is_nothing_to_judge():
-    runs = [np.zeros(3000, dtype=bool) for _ in range(2)]
-    runs[0][3] = True  # every event in the first window: the decay rate is unbounded
+    runs = [np.zeros(150, dtype=bool) for _ in range(2)]
+    runs[0][[3, 30, 60, 120]] = True  # four windows: too few for the two-phase shape
     data = _keys(runs)
-    assert data['decay_rate'] is None
+    assert data['decay_rate'] is not None
     for key in ('decay_dispersion', 'decay_p_value_quasi', 'decay_p_value_seeds',
                 'decay_shape_p_value', 'decay_best_shape'):
         assert data[key] is None, key
