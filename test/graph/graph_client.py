@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 
 from ginko_commander import GinkoCommander
 
@@ -38,8 +39,17 @@ def main(domain: int) -> None:
                      'oqb_upper': list(s.oqb.upper), 'next_lower': list(s.next_region.lower),
                      'next_upper': list(s.next_region.upper)} for s in plan.steps])
         model = c.get_model()
+        status = None
+        deadline = time.monotonic() + 10.0
+        while time.monotonic() < deadline:  # the status published after the last step
+            c.spin(0.1)
+            status = c.learner_status()
+            if status is not None and status.experiences >= model.model.experiences:
+                break
         emit(call='model', success=model.success, regions=len(model.model.regions),
-             experiences=model.model.experiences)
+             experiences=model.model.experiences,
+             status_regions=None if status is None else status.regions,
+             status_experiences=None if status is None else status.experiences)
 
 
 if __name__ == '__main__':

@@ -74,6 +74,11 @@ def test_up_plans_and_navigates_around_both_obstacles_by_learning(ginko_up, ros_
     actions = [s['action'] for s in learned['steps']]
     assert {'move_up', 'move_right', 'move_down'} <= set(actions), actions
     assert execute_in_real_world(learned['steps'], [1.0, 1.0], [8.0, 8.0], [9.5, 9.5]), actions
-    assert calls['model']['regions'] > 4
+    # The served model is the learner's whole memory: its regions and experiences are the
+    # learner's own count, and every step of the three tasks was learned (nothing else moved).
+    model = calls['model']
+    assert model['regions'] == model['status_regions'] > 4
+    assert model['experiences'] == model['status_experiences'] == sum(
+        calls[name]['steps'] for name in ('far', 'home', 'far_again'))
     assert up.stop() == 0
     assert any('GINKO stopped' in line for line in up.lines)
