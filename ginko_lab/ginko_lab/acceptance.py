@@ -68,7 +68,7 @@ def acceptance(data: dict[str, Any], world: World) -> dict[str, Any]:
         entry = _entry(nav, ACCEPT_NAV, nav >= ACCEPT_NAV,
                        f'{100 * nav:.1f} % reached, {100 * (ACCEPT_NAV - nav):.1f} points '
                        f'short of {100 * ACCEPT_NAV:.0f} %')
-        entry['executor'] = _EXECUTORS.get(src, src)
+        entry['executor'] = _EXECUTORS.get(str(src), src)
         out['nav_learned_at_least_95'] = entry
     learned, initial = data.get('nav_steps_learned'), data.get('nav_steps_initial')
     if learned is not None and initial is not None:

@@ -323,12 +323,12 @@ def _planning(runs: Sequence[Run], replays: Sequence[Replay],
         for k, (r, p) in enumerate(zip(runs, replays)):
             for key, memory in (('learned_navigator', p.memory),
                                 ('initial_navigator', _initial_memory(r, p))):
-                checks = navigate_tasks(memory, r.world, task_list(r), seed=r.sim_seed)
-                if checks is None:
+                trips = navigate_tasks(memory, r.world, task_list(r), seed=r.sim_seed)
+                if trips is None:
                     break
-                navigated[key].extend(checks)
+                navigated[key].extend(trips)
                 if k == 0 and key == 'learned_navigator':
-                    shown.navigated = checks
+                    shown.navigated = trips
         planning: dict[str, Any] = {key: task_summary(v) for key, v in groups.items()}
         planning.update({key: task_summary(v) for key, v in navigated.items() if v})
         planning['tasks'] = [c.as_dict() for c in groups['learned_reactive']]
