@@ -95,7 +95,7 @@ def write_tables(results: Sequence[dict], ablation: Ablation) -> list[Path]:
     run_fields = ['world', 'strategy', 'cost', 'seed', 'ok', 'misclassification_final',
                   'last_steps', 'misclassifications', 'regions_final', 'learn_seconds',
                   'wander_seconds', 'experiences_lost', 'nav_success', 'nav_steps_taken',
-                  'error', 'out']
+                  'tries', 'host', 'error', 'out', 'worker_out']
     with open(path, 'w', newline='') as f:
         w = csv.DictWriter(f, fieldnames=run_fields, extrasaction='ignore')
         w.writeheader()
@@ -119,45 +119,52 @@ def write_tables(results: Sequence[dict], ablation: Ablation) -> list[Path]:
 
     lines = [f'# GINKO ablation: {ablation.steps} wander steps, {ablation.seeds} seed(s) per '
              'cell', '',
-             'Each cell ran the real node graph on its own ROS domain: the explorer\'s seeded '
-             f'wander, then {ablation.tasks} navigation task(s) of `scripts/ginko run`. Final '
-             'misclassification: the rate over the last 5,000 wander steps (or the last '
+             ('Each cell wandered the pure simulator offline (`--offline`: the explorer\'s '
+              'seeded wander, no graph, no navigation). Final ' if ablation.offline else
+              'Each cell ran the real node graph on its own ROS domain: the explorer\'s seeded '
+              f'wander, then {ablation.tasks} navigation task(s) of `scripts/ginko run`. Final ')
+             + 'misclassification: the rate over the last 5,000 wander steps (or the last '
              'quarter of a shorter wander), from the learner\'s journal learned again offline; '
              'learning time: seconds to learn the whole journal again in-process with the '
              'cell\'s strategy; navigation: tasks reached. Mean ± standard deviation over '
-             f'seeds. Noisy world: learner dead band {ablation.noisy_dead_band}.', '',
-             '| world | boundary | repartitioning | consistency | final misclassification | '
-             'regions | learning time (s) | navigation success | steps per reached task |',
-             '|---|---|---|---|---|---|---|---|---|']
+             f'seeds. Noisy world: learner dead band {ablation.noisy_dead_band}. Runs: the runs '
+             'pooled in the row (ok) of those run.', '',
+             '| world | boundary | repartitioning | consistency | runs | '
+             'final misclassification | regions | learning time (s) | navigation success | '
+             'steps per reached task |',
+             '|---|---|---|---|---|---|---|---|---|---|']
     for r in sorted(main_rows, key=lambda r: (r['world'], r['strategy'])):
         b, rp, c = r['strategy'].split('-')
         failed = '' if r['ok'] == r['seeds'] else f' ({r["seeds"] - r["ok"]} failed)'
         if r.get('experiences_lost'):
             failed += f' ({r["experiences_lost"]} steps not learned)'
         lines.append(
-            f'| {r["world"]} | {b} | {rp} | {c} | '
+            f'| {r["world"]} | {b} | {rp} | {c} | {r["ok"]} of {r["seeds"]} | '
             f'{_cell(r["misclassification_final"], r["misclassification_final_sd"], ".4f")}'
             f'{failed} | {_cell(r["regions_final"], r["regions_final_sd"], ".1f")} | '
             f'{_cell(r["learn_seconds"], r["learn_seconds_sd"], ".2f")} | '
             f'{_cell(r["nav_success"], r["nav_success_sd"], ".2f")} '
             f'({r["tasks_reached"]}/{r["tasks"]}) | {_cell(r["nav_steps_taken"], None, ".1f")} |')
-    lines += ['', '## Quantitative extension: the planner\'s cost', '',
-              f'Strategy {DEFAULT_STRATEGY}. *Plans*: for every task both costs\' plans on '
-              'the same model (just before the task): plan steps and expected action steps '
-              '(from the regions\' mean change per step). *Navigation*: the planner node '
-              'configured with that cost (`ginko_planner.cost`).', '',
-              '| world | planner cost | plan steps (steps) | expected action steps (steps) | '
-              'plan steps (expected_steps) | expected action steps (expected_steps) | '
-              'navigation success | action steps per reached task |',
-              '|---|---|---|---|---|---|---|---|']
+    cost_lines = ['', '## Quantitative extension: the planner\'s cost', '',
+                  f'Strategy {DEFAULT_STRATEGY}. *Plans*: for every task both costs\' plans '
+                  'on the same model (just before the task): plan steps and expected action '
+                  'steps (from the regions\' mean change per step). *Navigation*: the planner '
+                  'node configured with that cost (`ginko_planner.cost`).', '',
+                  '| world | planner cost | runs | plan steps (steps) | expected action steps '
+                  '(steps) | plan steps (expected_steps) | expected action steps '
+                  '(expected_steps) | navigation success | action steps per reached task |',
+                  '|---|---|---|---|---|---|---|---|---|']
     for r in sorted(cost_rows, key=lambda r: (r['world'], r['cost'])):
-        lines.append(
-            f'| {r["world"]} | {r["cost"]} | {_cell(r["plan_steps_steps"], None, ".2f")} | '
+        cost_lines.append(
+            f'| {r["world"]} | {r["cost"]} | {r["ok"]} of {r["seeds"]} | '
+            f'{_cell(r["plan_steps_steps"], None, ".2f")} | '
             f'{_cell(r["expected_steps_steps"], None, ".1f")} | '
             f'{_cell(r["plan_steps_expected_steps"], None, ".2f")} | '
             f'{_cell(r["expected_steps_expected_steps"], None, ".1f")} | '
             f'{_cell(r["nav_success"], None, ".2f")} ({r["tasks_reached"]}/{r["tasks"]}) | '
             f'{_cell(r["nav_steps_taken"], None, ".1f")} |')
+    if not ablation.offline:  # offline cells have no planner
+        lines += cost_lines
     failed_cells = [r for r in results if not r.get('ok')]
     if failed_cells:
         lines += ['', '## Failed cells', '']

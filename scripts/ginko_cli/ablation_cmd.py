@@ -1,18 +1,19 @@
 """`scripts/ginko ablation`: the 2 x 2 x 2 design the paper names but never compares.
 
 Boundary placement x repartitioning x consistency checking, ``--seeds`` seeds each, on each of
-``--worlds``, every cell on a real graph of its own (``--jobs`` at once), then the planner's
-``cost=expected_steps`` against ``cost=steps``. Writes ``ablation.md``, ``ablation.csv``,
-``ablation_runs.csv`` and ``cost.csv`` into ``--out``. The library is ``ginko_lab.ablation``.
+``--worlds``, every cell on a real graph of its own (or ``--offline`` in the pure simulator),
+then the planner's ``cost=expected_steps`` against ``cost=steps``. Cells are tasks on Dask
+distributed: ``--jobs`` local workers, or ``--scheduler`` a cluster's (``ginko_lab.sweep``).
+Writes ``ablation.md``, ``ablation.csv``, ``ablation_runs.csv`` and ``cost.csv`` into ``--out``. The library is ``ginko_lab.ablation``.
 """
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 from ginko_cli import CommandError
+from ginko_cli.sweep_args import SweepBar, add_sweep_arguments
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -20,7 +21,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--steps', type=int, default=5000, help='wander steps per cell')
     parser.add_argument('--seeds', type=int, default=3, help='seeds per cell')
     parser.add_argument('--first-seed', type=int, default=0)
-    parser.add_argument('--jobs', type=int, default=2, help='cells run at once')
+    add_sweep_arguments(parser, jobs=2, what='cells')
+    parser.add_argument('--offline', action='store_true',
+                        help='cells in the pure simulator, without a graph: the learning '
+                             'figures only (no navigation, no cost cells), in seconds')
     parser.add_argument('--worlds', default='default,noisy',
                         help='comma-separated world names or paths')
     parser.add_argument('--cells', default='*',
@@ -35,7 +39,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='learner dead_band on the noisy world (the default world keeps '
                              'the params file\'s)')
     parser.add_argument('--domain-base', type=int, default=None,
-                        help='give job slot i ROS domain BASE+i (default: any free domain)')
+                        help='cells take the first free ROS domain of BASE..BASE+21 on their '
+                             'machine (default: any free domain)')
     parser.add_argument('--out', type=Path, default=None,
                         help='folder of the cells and tables (default runs/ablation-<time>)')
     parser.add_argument('--run-cell', type=Path, default=None, help=argparse.SUPPRESS)
@@ -46,12 +51,11 @@ def _say(line: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ginko_lab.ablation import Ablation, run_ablation, run_cell
+    from ginko_lab.ablation import Ablation, run_ablation, run_cell_file
     from ginko_lab.errors import LabError
 
-    if args.run_cell is not None:  # one cell, as the pool runs it (python -m ginko_lab.ablation)
-        spec = json.loads(args.run_cell.read_text())
-        return 0 if run_cell(spec, spec.get('domain')).get('ok') else 1
+    if args.run_cell is not None:  # one cell, as a worker runs it (python -m ginko_lab.ablation)
+        return run_cell_file(args.run_cell)
     from ginko_cli.bootstrap import ROOT
     out = (args.out or ROOT / 'runs' / time.strftime('ablation-%Y%m%d-%H%M%S')).resolve()
     try:
@@ -59,8 +63,14 @@ def run(args: argparse.Namespace) -> int:
             out=out, steps=args.steps, seeds=args.seeds, first_seed=args.first_seed,
             jobs=args.jobs, worlds=tuple(args.worlds.split(',')),
             cells=tuple(args.cells.split(',')), tasks=args.tasks, cost=not args.no_cost,
-            noisy_dead_band=args.noisy_dead_band, domain_base=args.domain_base)
-        results, paths = run_ablation(ablation, say=_say)
+            noisy_dead_band=args.noisy_dead_band, domain_base=args.domain_base,
+            offline=args.offline, scheduler=args.scheduler,
+            keep_on_workers=args.keep_on_workers)
+        bar = SweepBar()
+        try:
+            results, paths = run_ablation(ablation, say=_say, progress=bar)
+        finally:
+            bar.close()
     except LabError as err:
         raise CommandError(str(err)) from err
     for p in paths:

@@ -14,6 +14,7 @@ from typing import Any, Sequence
 from ginko_cli import CommandError
 from ginko_cli.graph import (accept_infinite_bounds, add_graph_arguments, make_session,
                              parse_goal)
+from ginko_cli.sweep_args import SweepBar, add_sweep_arguments, argv_of, make_sweep
 
 WANDER_GRACE = 600.0  # s without a new acknowledgement, the explorer done, before giving up
 
@@ -30,7 +31,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--seed', type=int, default=0, help='seed of the wander')
     parser.add_argument('--seeds', type=int, default=1,
                         help='run this many seeds (seed, seed+1, ...) in sub-folders seed<k> '
-                             'and report them pooled')
+                             'and report them pooled; each seed a task on Dask distributed '
+                             '(--jobs, --scheduler)')
+    add_sweep_arguments(parser, jobs=1, what='seeds')
     parser.add_argument('--no-report', action='store_true',
                         help='skip report.md and the figures at the end')
     parser.add_argument('--max-hold', type=int, default=10,
@@ -50,11 +53,14 @@ def run(args: argparse.Namespace) -> int:
     if args.seeds < 1:
         raise CommandError(f'--seeds must be >= 1, got {args.seeds}')
     out = run_folder(args.out)
-    runs = [out] if args.seeds == 1 else [out / f'seed{args.seed + k}' for k in range(args.seeds)]
-    failed = 0
-    for k, run_dir in enumerate(runs):
-        failed += run_one(args, run_dir, args.seed + k)
-    if args.robot is not None and not args.no_report:
+    if args.seeds == 1 and args.scheduler is None:
+        runs = [out]
+        failed = run_one(args, out, args.seed)
+    else:
+        runs, failed = run_seeds(args, out)
+    if not runs and not args.no_report:
+        say('no report: no run folder is on this machine')
+    elif args.robot is not None and not args.no_report:
         say('no report: the report replays runs in a simulated world; a robot run has its '
             'journal, bag and summary.json')
     elif not args.no_report and args.steps:
@@ -65,6 +71,44 @@ def run(args: argparse.Namespace) -> int:
         except CommandError as err:
             say(f'no report: {err}')
     return 1 if failed else 0
+
+
+SWEEP_ONLY = {'out', 'seed', 'seeds', 'jobs', 'scheduler', 'keep_on_workers', 'no_report'}
+
+
+def run_seeds(args: argparse.Namespace, out) -> tuple[list, int]:
+    """--seeds N as a Dask sweep of `run` once per seed; (run folders here, runs failed)."""
+    from pathlib import Path
+
+    from ginko_lab.errors import LabError
+    from ginko_lab.sweep import run_sweep
+    from ginko_lab.sweep_worker import command_run
+    sweep = make_sweep(args)
+    if args.domain is not None and (sweep.scheduler or sweep.jobs > 1):
+        raise CommandError('--domain with seeds in parallel: every graph needs its own domain; '
+                           'leave --domain out (each run takes a free one on its machine)')
+    if args.robot is not None and (sweep.scheduler or sweep.jobs > 1):
+        raise CommandError('--robot: one robot runs one graph at a time (--jobs 1, no '
+                           '--scheduler)')
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    argv = ['run', *argv_of(parser, args, SWEEP_ONLY), '--no-report']
+    specs = [{'out': str(out / f'seed{args.seed + k}'), 'seed': args.seed + k,
+              'argv': [*argv, '--seed', str(args.seed + k)]} for k in range(args.seeds)]
+    say(f'{args.seeds} seeds on {sweep.where()} into {out}')
+    bar = SweepBar()
+    try:
+        results = run_sweep(command_run, specs, sweep, root=out, progress=bar)
+    except LabError as err:
+        raise CommandError(str(err)) from err
+    finally:
+        bar.close()
+    for r in results:
+        if r.get('worker_out'):
+            say(f'  seed {r["spec"]["seed"]}: on the worker at {r["worker_out"]}')
+    failed = sum(1 for r in results if not r.get('ok') or r.get('exit_code') != 0)
+    return [Path(r['spec']['out']) for r in results
+            if r.get('ok') and not r.get('worker_out')], failed
 
 
 class _Progress:
