@@ -3,8 +3,10 @@
 One run (one cell and seed: a graph run on a private domain of the worker's machine, or an
 offline run) is a call ``target(spec, folder) -> result`` on a Dask worker, the result a JSON-able
 dict with ``ok`` (and ``error`` when not ok). By default the workers are a ``LocalCluster`` of
-``jobs`` processes with one thread each, on this machine: they write the run folders where the
-client wants them, as the thread pool before them did. With ``scheduler='tcp://HOST:PORT'`` the
+``jobs`` workers of one thread each in this process (every run is a child process of its own
+already; worker processes only added interpreters: ``bench/sweep.py`` measured 68 s against
+the old pool's 26 s with them, 34 s against 29 s without): they write the run folders where
+the client wants them, as the thread pool before them did. With ``scheduler='tcp://HOST:PORT'`` the
 workers are whatever machines joined that scheduler (``scripts/ginko env``, then ``dask worker
 ADDRESS``; ``docs/scaling.md``): each writes its run under its own ``GINKO_ROOT/runs/remote``,
 then sends the folder back packed (unpacked into the client's ``spec['out']``) or, with
@@ -41,7 +43,7 @@ class Sweep:
     """Where a sweep's runs go: ``jobs`` local workers, or the cluster behind ``scheduler``."""
 
     jobs: int = 2
-    """Worker processes of the LocalCluster (one thread each); unused with ``scheduler``."""
+    """Workers of the LocalCluster (one thread each); unused with ``scheduler``."""
     scheduler: Optional[str] = None
     """``tcp://HOST:PORT`` of a running ``dask scheduler``; None: a LocalCluster."""
     keep_on_workers: bool = False
@@ -62,7 +64,7 @@ class Sweep:
 
     def where(self) -> str:
         return (f'the Dask scheduler at {self.scheduler}' if self.scheduler
-                else f'a LocalCluster of {self.jobs} worker process(es)')
+                else f'a LocalCluster of {self.jobs} worker(s)')
 
 
 class SweepProgress(NamedTuple):
@@ -115,7 +117,9 @@ def run_sweep(target: Target, specs: Sequence[dict], sweep: Sweep, *, root: Path
     cluster = None
     try:
         if sweep.scheduler is None:
-            cluster = LocalCluster(n_workers=sweep.jobs, threads_per_worker=1, processes=True,
+            # workers in this process: every run is a child process of its own already, so
+            # worker processes would only add interpreters (bench/sweep.py: 2.6x slower here)
+            cluster = LocalCluster(n_workers=sweep.jobs, threads_per_worker=1, processes=False,
                                    dashboard_address=None, silence_logs=logging.ERROR)
             client = Client(cluster)
         else:
@@ -127,7 +131,8 @@ def run_sweep(target: Target, specs: Sequence[dict], sweep: Sweep, *, root: Path
             from err
     ship = sweep.scheduler is not None
     try:
-        client.register_plugin(DieWithParent(), name='ginko-die-with-parent')
+        if ship:  # worker processes of `dask worker`: dead with their nanny
+            client.register_plugin(DieWithParent(), name='ginko-die-with-parent')
         results: list[Optional[dict]] = [None] * len(specs)
         tries = [0] * len(specs)
         owner: dict[Any, int] = {}
@@ -142,6 +147,7 @@ def run_sweep(target: Target, specs: Sequence[dict], sweep: Sweep, *, root: Path
         pending = as_completed([submit(i) for i in range(len(specs))])
         done = failed = retried = 0
         running = -1
+        asked = 0.0
         while not pending.is_empty():
             batch = pending.next_batch(block=False)
             for future in batch:
@@ -159,9 +165,11 @@ def run_sweep(target: Target, specs: Sequence[dict], sweep: Sweep, *, root: Path
                 done += 1
                 failed += not result.get('ok')
                 if progress is not None:
-                    progress(SweepProgress(len(specs), done, failed, _running(client),
-                                           retried, result))
-            now = _running(client) if not batch else running
+                    progress(SweepProgress(len(specs), done, failed, max(running, 0), retried,
+                                           result))
+            now = running
+            if progress is not None and time.monotonic() - asked > 1.0:  # a scheduler call
+                now, asked = _running(client), time.monotonic()
             if progress is not None and now != running and not pending.is_empty():
                 progress(SweepProgress(len(specs), done, failed, now, retried, None))
             running = now

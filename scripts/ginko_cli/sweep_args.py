@@ -13,7 +13,7 @@ from ginko_cli import CommandError
 def add_sweep_arguments(parser: argparse.ArgumentParser, *, jobs: int, what: str) -> None:
     parser.add_argument('--jobs', type=int, default=jobs,
                         help=f'{what} at once on this machine: a Dask LocalCluster of this many '
-                             f'worker processes (default {jobs}; unused with --scheduler)')
+                             f'workers (default {jobs}; unused with --scheduler)')
     parser.add_argument('--scheduler', default=None, metavar='tcp://HOST:PORT',
                         help='run on the Dask cluster of this scheduler instead: start it with '
                              '`dask scheduler`, and on each machine `eval "$(scripts/ginko '

@@ -80,7 +80,7 @@ def test_ablation_on_a_scheduler_survives_a_killed_worker_and_matches_a_local_cl
             '--cells', 'conservative-*-active']  # 2 strategies x 3 seeds = 6 offline cells
     local = ginko(*args, '--jobs', '2', '--out', str(tmp_path / 'local'), timeout=600)
     assert local.returncode == 0, local.stdout + local.stderr
-    assert 'LocalCluster of 2 worker process(es)' in local.stdout
+    assert 'LocalCluster of 2 worker(s)' in local.stdout
 
     port = _free_port()
     address = f'tcp://127.0.0.1:{port}'
