@@ -149,10 +149,11 @@ def run_cell(spec: dict, domain: Optional[int], folder: Optional[Path] = None) -
         result.update(ok=True, tasks=[], experiences_lost=0)
         tasks: list = []
     else:
-        tasks = _graph_cell(spec, domain, out, result)
-        if tasks is None:
+        graph_tasks = _graph_cell(spec, domain, out, result)
+        if graph_tasks is None:
             (out / 'cell.json').write_text(json.dumps(result, indent=2) + '\n')
             return result
+        tasks = graph_tasks
     if result['ok']:
         _learning(out, result)
     ok = [t for t in tasks if t['success']]

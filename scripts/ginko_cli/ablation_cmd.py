@@ -4,7 +4,8 @@ Boundary placement x repartitioning x consistency checking, ``--seeds`` seeds ea
 ``--worlds``, every cell on a real graph of its own (or ``--offline`` in the pure simulator),
 then the planner's ``cost=expected_steps`` against ``cost=steps``. Cells are tasks on Dask
 distributed: ``--jobs`` local workers, or ``--scheduler`` a cluster's (``ginko_lab.sweep``).
-Writes ``ablation.md``, ``ablation.csv``, ``ablation_runs.csv`` and ``cost.csv`` into ``--out``. The library is ``ginko_lab.ablation``.
+Writes ``ablation.md``, ``ablation.csv``, ``ablation_runs.csv`` and ``cost.csv`` into ``--out``.
+The library is ``ginko_lab.ablation``.
 """
 from __future__ import annotations
 

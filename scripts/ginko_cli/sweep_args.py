@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
 from ginko_cli import CommandError
 
@@ -38,7 +39,7 @@ class SweepBar:
     a line per finished run; the lines only otherwise."""
 
     def __init__(self) -> None:
-        self.bar = None
+        self.bar: Any = None
 
     def __call__(self, state) -> None:
         from ginko_lab.sweep import sweep_say
