@@ -1,21 +1,23 @@
 """`scripts/ginko ablation`: the 2 x 2 x 2 design the paper names but never compares.
 
 Boundary placement x repartitioning x consistency checking, ``--seeds`` seeds each, on each of
-``--worlds``, every cell on a real graph of its own (``--jobs`` at once), then the planner's
-``cost=expected_steps`` against ``cost=steps``. Writes ``ablation.md``, ``ablation.csv``,
-``ablation_runs.csv`` and ``cost.csv`` into ``--out``. The library is ``ginko_lab.ablation``.
+``--worlds``, every cell on a real graph of its own (or ``--offline`` in the pure simulator),
+then the planner's ``cost=expected_steps`` against ``cost=steps``. Cells are tasks on Dask
+distributed: ``--jobs`` local workers, or ``--scheduler`` a cluster's (``ginko_lab.sweep``).
+Writes ``ablation.md``, ``ablation.csv``, ``ablation_runs.csv`` and ``cost.csv`` into ``--out``.
+The library is ``ginko_lab.ablation``.
 ``--ladder``: instead, offline, the paper profile and each addition of ours alone, then all, and
 the hybrid (``ginko_lab.ladder``: ``ladder.md``, ``ladder.csv``).
 """
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from pathlib import Path
 
 from ginko_cli import CommandError
 from ginko_cli.graph import add_profile_argument
+from ginko_cli.sweep_args import SweepBar, add_sweep_arguments
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,7 +25,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument('--steps', type=int, default=5000, help='wander steps per cell')
     parser.add_argument('--seeds', type=int, default=3, help='seeds per cell')
     parser.add_argument('--first-seed', type=int, default=0)
-    parser.add_argument('--jobs', type=int, default=2, help='cells run at once')
+    add_sweep_arguments(parser, jobs=2, what='cells')
+    parser.add_argument('--offline', action='store_true',
+                        help='cells in the pure simulator, without a graph: the learning '
+                             'figures only (no navigation, no cost cells), in seconds')
     parser.add_argument('--worlds', default=None,
                         help='comma-separated world names or paths (default: default,noisy; '
                              'with --ladder every shipped world)')
@@ -44,7 +49,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help='learner dead_band on the noisy world (the default world keeps '
                              'the params file\'s)')
     parser.add_argument('--domain-base', type=int, default=None,
-                        help='give job slot i ROS domain BASE+i (default: any free domain)')
+                        help='cells take the first free ROS domain of BASE..BASE+21 on their '
+                             'machine (default: any free domain)')
     parser.add_argument('--out', type=Path, default=None,
                         help='folder of the cells and tables (default runs/ablation-<time>)')
     add_profile_argument(parser, 'every cell\'s params file (its strategy wins)')
@@ -56,12 +62,11 @@ def _say(line: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ginko_lab.ablation import Ablation, run_ablation, run_cell
+    from ginko_lab.ablation import Ablation, run_ablation, run_cell_file
     from ginko_lab.errors import LabError
 
-    if args.run_cell is not None:  # one cell, as the pool runs it (python -m ginko_lab.ablation)
-        spec = json.loads(args.run_cell.read_text())
-        return 0 if run_cell(spec, spec.get('domain')).get('ok') else 1
+    if args.run_cell is not None:  # one cell, as a worker runs it (python -m ginko_lab.ablation)
+        return run_cell_file(args.run_cell)
     from ginko_cli.bootstrap import ROOT
     out = (args.out or ROOT / 'runs' / time.strftime('ablation-%Y%m%d-%H%M%S')).resolve()
     if args.ladder:
@@ -73,8 +78,14 @@ def run(args: argparse.Namespace) -> int:
             jobs=args.jobs, worlds=tuple(args.worlds.split(',')),
             cells=tuple(args.cells.split(',')), tasks=args.tasks, cost=not args.no_cost,
             noisy_dead_band=args.noisy_dead_band, domain_base=args.domain_base,
-            profile=args.profile or 'default')
-        results, paths = run_ablation(ablation, say=_say)
+            profile=args.profile or 'default',
+            offline=args.offline, scheduler=args.scheduler,
+            keep_on_workers=args.keep_on_workers)
+        bar = SweepBar()
+        try:
+            results, paths = run_ablation(ablation, say=_say, progress=bar)
+        finally:
+            bar.close()
     except LabError as err:
         raise CommandError(str(err)) from err
     for p in paths:
