@@ -144,7 +144,7 @@ def run_ladder_cell(spec: Mapping[str, Any]) -> dict[str, Any]:
         tasks = task_list(run, detours=False)
         fresh = memory_from_parameters(run.parameters)
         options = NavigationParameters.from_mapping(planner).navigator_options()
-        nav = {}
+        nav: dict[str, dict[str, Any]] = {}
         for key, model in (('initial', fresh), ('learned', memory)):
             started = time.perf_counter()
             checks = navigate_tasks(model, run.world, tasks, seed=run.sim_seed, planner=planner)
@@ -184,7 +184,7 @@ def write_ladder(results: Sequence[Mapping[str, Any]], out: Path, *, steps: int)
     groups: dict[tuple[str, str], list] = {}
     for r in results:
         groups.setdefault((Path(r['spec']['world']).stem, r['spec']['rung']), []).append(r)
-    rows = []
+    rows: list[dict[str, Any]] = []
     for (world, rung), rs in groups.items():
         ok = [r for r in rs if r.get('ok')]
         rows.append({'world': world, 'rung': rung, 'seeds': len(rs), 'ok': len(ok),

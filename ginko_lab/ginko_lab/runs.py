@@ -60,7 +60,7 @@ class Run:
     profile: str = 'default'
     """The profile the run was made with (``ginko_lab.profiles``; 'custom': a file of one's
     own)."""
-    planner: dict = field(default_factory=dict)
+    planner: dict[str, Any] = field(default_factory=dict)
     """The planner's parameters it started with (its navigation choices:
     ``ginko_planner.parameters``)."""
 

@@ -108,7 +108,8 @@ def execute_task(sim: Any, model: Any, start: Sequence[float], goal: Any, *,
     check = TaskCheck(tuple(float(v) for v in start), goal.lower, goal.upper, False, False)
     check.path.append(sim.position)
     try:
-        current = make_plan(model, config, goal, cost=cost, oqb=oqb)
+        current = make_plan(model, config, goal, cost=cost,
+                            oqb=oqb)  # type: ignore[arg-type]  # an OqbMode name
     except PlanningError as err:
         check.message = f'no plan: {err}'
         return check
@@ -146,7 +147,8 @@ def execute_task(sim: Any, model: Any, start: Sequence[float], goal: Any, *,
                 check.message = failure
                 return check
             try:
-                patch = make_plan(model, config, step.next_region, cost=cost, oqb=oqb)
+                patch = make_plan(model, config, step.next_region, cost=cost,
+                                  oqb=oqb)  # type: ignore[arg-type]  # an OqbMode
             except PlanningError as err:
                 check.message = f'{failure}; no patch plan: {err}'
                 return check
@@ -208,7 +210,7 @@ def position_axes(world: Any) -> tuple[int, int]:
 
 def navigate_tasks(memory: Any, world_name: str, tasks: Sequence[Task], *,
                    seed: int = 0, cost: Cost = 'steps',
-                   planner: Optional[dict] = None) -> Optional[list[TaskCheck]]:
+                   planner: Optional[dict[str, Any]] = None) -> Optional[list[TaskCheck]]:
     """The tasks by the planner's navigation loop in the pure simulator, learning on the way.
 
     ``ginko_planner.navigation.Navigator`` (what the planner node runs) on a copy of

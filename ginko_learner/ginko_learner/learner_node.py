@@ -342,6 +342,7 @@ class LearnerNode(Node):
         """Say what the automatic dead band was found to be: a log line and the parameters."""
         m = self.memory
         found = m.noise_estimate
+        assert found is not None  # the band was just settled from an estimate
         self.get_logger().info(
             f'dead band found from the first {found.samples} experiences: '
             + ', '.join(f'{name} {band:.3g} (noise sigma {sigma:.3g}, unchanged in '

@@ -214,7 +214,8 @@ class PlannerNode(Node):
                           max_depth=request.max_depth or self.get_parameter('max_depth').value,
                           max_nodes=self.get_parameter('max_nodes').value,
                           cost=request.cost or self.get_parameter('cost').value,
-                          oqb=self.navigation.oqb, optimistic=optimistic, nominal=nominal,
+                          oqb=self.navigation.oqb,  # type: ignore[arg-type]  # an OqbMode
+                          optimistic=optimistic, nominal=nominal,
                           margin=margin,
                           clearance=ROBUST_CLEARANCE_STEPS * margin if optimistic else 0.0)
         except NoPlanError as err:

@@ -42,6 +42,9 @@ class _Persistence:
     _boundary: str
     _passive_interval: int
     _dead_band: np.ndarray
+    _requested_band: tuple[float, ...]
+    _band_pending: bool
+    _split_ranking: str
     _t_alpha: Optional[float]
     _min_samples_leaf: int
     _max_depth: int
