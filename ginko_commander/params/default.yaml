@@ -23,7 +23,7 @@ ginko_learner:
 ginko_planner:
   ros__parameters:
     max_depth: 24
-    cost: steps                   # steps (the paper) | expected_steps (quantitative extension)
+    cost: steps                   # steps (fewest plan steps; ours) | expected_steps (ours)
     oqb: sweep                    # sweep (ours) | contact | paper
     optimistic: true              # ours; false: plan on the model only (the paper)
     clearance: false              # ours when true: plans keep a few steps from obstructions

@@ -169,7 +169,7 @@ class Navigator:
         world_step: executes one action step, returns the new configuration.
         learner: observes every step and provides the current model.
         limits: bounds on each task.
-        cost: plan cost, ``'steps'`` (the paper) or ``'expected_steps'``.
+        cost: plan cost (ours; the paper names none), ``'steps'`` or ``'expected_steps'``.
         oqb: reading of OQBs for planning (see ``ginko_planner.oqb``).
         max_depth: most steps of a plan.
         seed: seed of the exploration (ignored when ``wanderer`` is given).
