@@ -24,7 +24,8 @@ from typing import Any, Mapping
 from mcap.records import Channel, Chunk, Message, Metadata, Schema
 
 from ginko_bag.errors import BagError
-from ginko_bag.files import ROSBAG2_METADATA_NAME, FileState, bag_files, check_file, split_index
+from ginko_bag.files import (MAGIC, ROSBAG2_METADATA_NAME, FileState, bag_files, check_file,
+                             split_index)
 from ginko_bag.metadata import (
     METADATA_FILENAME, ROS_DISTRO, BagMetadata, parse_metadata, read_metadata, write_metadata)
 from ginko_bag.reader import BagReader, salvage_records
@@ -180,9 +181,25 @@ def continue_bag(path: str | os.PathLike[str], **options: Any) -> BagWriter:
             folder that cannot be written.
     """
     folder = Path(path)
+    if folder.is_dir():
+        _drop_unstarted(folder)
     if folder.is_dir() and any(folder.iterdir()):
         repair_bag(folder)
     return BagWriter(folder, append=True, **options)
+
+
+def _drop_unstarted(folder: Path) -> None:
+    """Remove the data files a recorder killed while opening them left: empty, or a part of
+    the MCAP magic. Nothing was recorded in them; kept, they would stop every later recorder
+    (the chaos run, ``bench/chaos.py``: a recorder killed at its start, then 13 restarts
+    refused 'bag_1.mcap is empty')."""
+    for file in folder.glob('*.mcap'):
+        try:
+            head = file.read_bytes() if file.stat().st_size <= len(MAGIC) else None
+        except OSError:
+            continue
+        if head is not None and MAGIC.startswith(head):
+            file.unlink()
 
 
 def _metadata_matches(folder: Path, metadata: BagMetadata) -> bool:

@@ -30,6 +30,8 @@ ACTIONS = ('/ginko/navigate',)
 RECORDER_READY = 'the recorder (subscribed to the streams)'
 DOMAIN_LOCK_DIR = Path('/tmp/ginko-domains')
 MAX_DOMAIN = 232  # Fast DDS cannot open the ports of higher domains
+MAX_RESTARTS, RESTART_WINDOW = 10, 60.0  # restarts of one node per window (s): a rate budget
+SIM_RESET_WITHIN = 60.0  # s a restarted simulator has to answer before the session stops waiting
 RESTART_EPISODES = 1_000_000  # a simulator restarted k times numbers its episodes from k * this
 CPU_AFFINITY = ('off', 'lockstep', 'auto')
 # The lock-step pair: the simulator and the process that drives it one round trip a step.
@@ -91,6 +93,8 @@ class NodeProcess:
     hung: int = 0  # times it stopped answering and was killed to be restarted
     log: Optional[IO[str]] = None
     started_at: float = 0.0
+    restarted_at: list[float] = field(default_factory=list)
+    """When it was restarted within the last ``restart_window`` s (the budget)."""
 
     def alive(self) -> bool:
         return self.process is not None and self.process.poll() is None
@@ -193,6 +197,11 @@ class GinkoSession:
         localhost_only: discover nothing beyond this machine.
         overrides: per node name, parameters that win over the params file.
         python: interpreter for the node processes.
+        restart: restart a node that dies.
+        max_restarts: restarts of one node allowed within any ``restart_window`` seconds: a
+            rate, not a lifetime cap, so a long run cannot use it up by bad luck while a node
+            that dies on every start is given up on within a minute.
+        restart_window: the budget's window in seconds.
         cpu_affinity: where the node processes run (``lockstep_cpus``): 'off' (the default:
             the OS decides; also for several graphs on one machine at once), 'lockstep' or
             'auto'. Processes started beside the session take theirs from ``preexec_fn``.
@@ -214,7 +223,8 @@ class GinkoSession:
                  record: bool = True, localhost_only: bool = True,
                  overrides: Optional[dict[str, dict]] = None,
                  python: str = sys.executable, restart: bool = True,
-                 max_restarts: int = 5, cpu_affinity: str = 'off',
+                 max_restarts: int = MAX_RESTARTS, restart_window: float = RESTART_WINDOW,
+                 cpu_affinity: str = 'off',
                  robot: Optional[Path | str] = None,
                  resume: Optional[Path | str] = None, namespace: str = '',
                  foxglove: Optional[int] = None) -> None:
@@ -236,6 +246,8 @@ class GinkoSession:
         self.max_restarts = max_restarts
         self.watchdog = Watchdog()
         self._liveliness: Optional[ParameterProbe] = None  # made once the graph is up
+        self.restart_window = restart_window
+        self._sim_reset: Optional[tuple[float, _Probe]] = None  # (deadline, probe)
         overrides = {k: dict(v) for k, v in (overrides or {}).items()}
         if world:
             overrides.setdefault('ginko_sim', {})['world'] = world
@@ -451,7 +463,7 @@ class GinkoSession:
                                         silent_for=silent)
             if not why:
                 continue
-            if not self.restart or node.restarts >= self.max_restarts:
+            if not self.restart or self._over_budget(node):
                 line = f'{node.name} stopped answering; not restarted'
                 if line not in self.events:
                     done.append(f'{line}: {why}')
@@ -475,13 +487,16 @@ class GinkoSession:
             if node.process is None or node.alive():
                 continue
             rc = node.process.returncode
-            if not self.restart or node.restarts >= self.max_restarts:
-                line = f'{node.name} exited with code {rc}; not restarted'
+            if not self.restart or self._over_budget(node):
+                line = (f'{node.name} exited with code {rc}; not restarted'
+                        + (f' ({self.max_restarts} restarts in {self.restart_window:.0f} s)'
+                           if self.restart else ''))
                 if line not in self.events:
                     done.append(line)
                     self.events.append(line)
                 continue
             node.restarts += 1
+            node.restarted_at.append(time.monotonic())
             if node.name == 'ginko_recorder':
                 node.parameters['append'] = True  # continue the bag in a new split file
             if node.name == 'ginko_sim' and self.robot_run is None:  # back at its start
@@ -490,31 +505,53 @@ class GinkoSession:
                 node.parameters['first_episode'] = (self.robot_run.first_episode
                                                     + RESTART_EPISODES * node.restarts)
             self._launch(node)
-            if node.name == 'ginko_sim' and self.robot_run is None:
-                self._reset_when_ready()
-            line = (f'{node.name} exited with code {rc}; restarted '
-                    f'(restart {node.restarts} of {self.max_restarts})')
+            if node.name == 'ginko_sim' and self.robot_run is None and self._sim_reset is None:
+                assert self.domain is not None  # started
+                self._sim_reset = (time.monotonic() + SIM_RESET_WITHIN,
+                                   _Probe(self.domain, self.namespace))
+            line = (f'{node.name} exited with code {rc}; restarted (restart {node.restarts}, '
+                    f'{len(node.restarted_at)} of {self.max_restarts} allowed in '
+                    f'{self.restart_window:.0f} s)')
             done.append(line)
             self.events.append(line)
+        done += self._reset_when_ready()
         if done:
             self._write_session_file()
         return done
 
-    def _reset_when_ready(self, timeout: float = 30.0) -> None:
+    def _over_budget(self, node: NodeProcess) -> bool:
+        """Whether ``node`` used its restarts of the last ``restart_window`` seconds."""
+        since = time.monotonic() - self.restart_window
+        node.restarted_at[:] = [t for t in node.restarted_at if t > since]
+        return len(node.restarted_at) >= self.max_restarts
+
+    def _reset_when_ready(self) -> list[str]:
         """Reset a restarted simulator once it answers: its start configuration went out
         before the learner and the recorder matched it, and without it the first step would
-        not be an experience."""
-        assert self.domain is not None  # started
-        probe = _Probe(self.domain, self.namespace)
-        try:
-            deadline = time.monotonic() + timeout
-            while time.monotonic() < deadline and not (
-                    probe.ready('/ginko/sim/get_world') and probe.ready('/ginko/sim/reset')):
-                pass
+        not be an experience. Checked on every ``supervise`` without blocking it, so that
+        nodes killed meanwhile (the simulator again, say) are restarted at once."""
+        if self._sim_reset is None:
+            return []
+        deadline, probe = self._sim_reset
+        sim = self.node('ginko_sim')
+        if sim.alive() and not (probe.ready('/ginko/sim/get_world')
+                                and probe.ready('/ginko/sim/reset')):
+            if time.monotonic() < deadline:
+                return []
+            line = (f'ginko_sim did not answer {SIM_RESET_WITHIN:.0f} s after its restart; '
+                    f'not reset')
+        elif not sim.alive():
+            return []  # died again: restarted by the caller, and reset once it answers
+        else:
             time.sleep(0.5)  # let the subscribers' readers match the new writers
-            probe.reset()
-        finally:
-            probe.close()
+            try:
+                probe.reset()
+                line = ''
+            except Exception as err:  # noqa: BLE001 - killed again mid-call: next restart
+                line = f'ginko_sim restarted but its reset failed ({err})'
+        self._sim_reset = None
+        probe.close()
+        return [line] if line else []
 
     def stop(self, timeout: float = 10.0) -> None:
         """SIGTERM every node, the recorder last so it records the others' last words."""
@@ -537,6 +574,9 @@ class GinkoSession:
         if self._liveliness is not None:
             self._liveliness.close()
             self._liveliness = None
+        if self._sim_reset is not None:
+            self._sim_reset[1].close()
+            self._sim_reset = None
         for node in self.nodes:
             if node.log is not None:
                 node.log.close()

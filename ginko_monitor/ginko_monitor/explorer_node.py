@@ -34,6 +34,13 @@ except ImportError:  # older rclpy
     EventsExecutor = None  # type: ignore[assignment]
 
 RESEND_AFTER = 0.5  # s without an answer before a command is resent
+# A learner that answers (its status arrives) but has not moved its last step for this long
+# while the wander waits lost the steps in between (it was restarted while they went by):
+# they are not its to acknowledge, and the wander goes on (flow control counts from here).
+STALLED_AFTER = 3.0
+# Seconds the wander waits for a learner that publishes no status at all: a restart (the
+# journal restored) on a loaded machine, with room to spare.
+LEARNER_GONE_AFTER = 120.0
 
 
 class ExplorerNode(Node):
@@ -48,8 +55,10 @@ class ExplorerNode(Node):
         self.declare_parameter('max_hold', 10, ParameterDescriptor(
             description='most steps an action is held',
             integer_range=[IntegerRange(from_value=1, to_value=100_000, step=1)]))
-        self.declare_parameter('timeout', 10.0, ParameterDescriptor(
-            description='seconds to wait for the simulator to answer one command'))
+        self.declare_parameter('timeout', 60.0, ParameterDescriptor(
+            description='seconds to wait for the simulator to answer one command (the '
+                        'command is resent meanwhile: long enough for a killed simulator to '
+                        'be restarted and answer)'))
         self.declare_parameter('max_ahead', 500, ParameterDescriptor(
             description='most steps the wander may run ahead of the learner\'s acknowledgements '
                         '(flow control: reliable keep-last queues drop what a slow reader has '
@@ -58,6 +67,10 @@ class ExplorerNode(Node):
         self._pub = self.create_publisher(ActionCommand, 'ginko/action_command', qos.STREAM)
         self._sim_step = 0
         self._learner_step: int | None = None
+        self._status_at = 0.0  # monotonic time of the newest learner status
+        self._moved_at = 0.0  # ... of the newest status whose last step moved
+        self._skipped_to = 0  # the simulator's step when the learner was found stalled
+        self.skipped = 0  # times the wander went on past steps the learner lost
         self.create_subscription(LearnerStatus, 'ginko/learner/status', self._on_status,
                                  qos.STATUS)
         self._status = self.create_publisher(String, 'ginko/explorer/status', qos.LATCHED)
@@ -73,12 +86,39 @@ class ExplorerNode(Node):
         self.refused = 0  # the newest command refused (a robot's geofence, say)
 
     def _on_status(self, msg: LearnerStatus) -> None:
+        now = time.monotonic()
+        if msg.last_step != self._learner_step:
+            self._moved_at = now
         self._learner_step = msg.last_step
+        self._status_at = now
 
     def behind(self, max_ahead: int) -> bool:
         """Whether the learner lags more than ``max_ahead`` steps behind the simulator."""
         return (max_ahead > 0 and self._learner_step is not None
-                and self._sim_step - self._learner_step > max_ahead)
+                and self._sim_step - max(self._learner_step, self._skipped_to) > max_ahead)
+
+    def wait_for_learner(self, executor, max_ahead: int) -> bool:
+        """Wait until the learner is at most ``max_ahead // 2`` behind; False when it sent
+        no status for ``LEARNER_GONE_AFTER`` s. A learner that answers without moving for
+        ``STALLED_AFTER`` s missed the steps in between (restarted): they are skipped."""
+        def caught_up() -> bool:
+            if not self.behind(max_ahead // 2):
+                return True
+            now = time.monotonic()
+            if now - self._status_at < 1.0 and now - self._moved_at > STALLED_AFTER:
+                self.get_logger().warning(
+                    f'the learner answers but stays at step {self._learner_step} while the '
+                    f'simulator is at {self._sim_step}: it missed those steps (restarted?); '
+                    f'going on')
+                self._skipped_to = self._sim_step
+                self.skipped += 1
+                return True
+            return False
+
+        while not _spin_until(executor, caught_up, 1.0):
+            if not rclpy.ok() or time.monotonic() - self._status_at > LEARNER_GONE_AFTER:
+                return False
+        return True
 
     def _on_raw_executed(self, data: bytes) -> None:
         self._undecodable.handle(data, decode_executed, '/ginko/executed_action',
@@ -107,17 +147,18 @@ def _spin_until(executor, predicate, timeout: float) -> bool:
 
 def wander(node: ExplorerNode, executor, steps: int) -> int:
     """Wander ``steps`` lock-step steps; return 0, or 1 when the simulator stopped answering."""
-    if not node._world.wait_for_service(timeout_sec=30.0):
+    timeout = node.get_parameter('timeout').value  # also covers a simulator being restarted
+    if not node._world.wait_for_service(timeout_sec=max(timeout, 30.0)):
         node.get_logger().error('no simulator: /ginko/sim/get_world does not answer')
         return 1
-    world = call_idempotent(executor, node._world, GetWorld.Request(), 30.0, retry_every=2.0)
+    world = call_idempotent(executor, node._world, GetWorld.Request(), max(timeout, 30.0),
+                            retry_every=2.0)
     if world is None or not world.success:
         node.get_logger().error('the simulator did not describe its world')
         return 1
     actions = list(world.actions)
     wanderer = Wanderer(actions, seed=node.get_parameter('seed').value,
                         max_hold=node.get_parameter('max_hold').value)
-    timeout = node.get_parameter('timeout').value
     # Wait until the simulator's subscription matched ours, so no first command is lost.
     _spin_until(executor, lambda: node._pub.get_subscription_count() > 0, 30.0)
     max_ahead = node.get_parameter('max_ahead').value
@@ -125,8 +166,7 @@ def wander(node: ExplorerNode, executor, steps: int) -> int:
     start = time.monotonic()
     report = max(steps // 20, 1)
     for i in range(1, steps + 1):
-        if node.behind(max_ahead) and not _spin_until(
-                executor, lambda: not node.behind(max_ahead // 2), 60.0):
+        if node.behind(max_ahead) and not node.wait_for_learner(executor, max_ahead):
             node.get_logger().error('the learner stopped acknowledging experiences')
             node.publish_status(steps=i - 1, done=False, error='learner stopped acknowledging')
             return 1
@@ -150,7 +190,7 @@ def wander(node: ExplorerNode, executor, steps: int) -> int:
         if i % report == 0 or i == steps:
             rate = i / max(time.monotonic() - start, 1e-9)
             node.publish_status(steps=i, total=steps, steps_per_s=round(rate, 1),
-                                rejected=node.rejected, done=i == steps)
+                                rejected=node.rejected, skipped=node.skipped, done=i == steps)
     elapsed = time.monotonic() - start
     node.get_logger().info(f'wandered {steps} steps in {elapsed:.2f} s '
                            f'({steps / max(elapsed, 1e-9):.0f} steps/s)')
