@@ -2,9 +2,12 @@
 """GINKO's reliability in one run: bad inputs, killed nodes, a recorded stream, restored memory.
 
 1. Bad inputs: a graph started by ``scripts/ginko up`` gets the graph tests' bad request on
-   every service and the action (``test/graph/bad_client.py``), then ``--fuzz`` random malformed
-   and valid ``/ginko/plan`` requests (``test/reliability/fuzz_client.py``). Answered = answered
-   as expected (``success: false`` with a message for a bad one).
+   every service and the action (``test/graph/bad_client.py``), then random ``/ginko/plan``
+   requests (``test/reliability/fuzz_client.py``) until ``--fuzz`` malformed ones went out, with
+   the valid and the odd (legal, e.g. a start outside the room) ones the fuzzer mixes in counted
+   apart. Answered = a malformed one answered ``success: false`` with a message; a valid or odd
+   one answered, every plan checked against the model (an OQB chain from the start into the
+   goal: ``fuzz_client.plan_problem``).
 2. Faults: every node is killed with SIGKILL in turn; survived = ``up`` restarted it and its
    service answered again. Before the learner is killed the bench executes steps and waits for
    their acknowledgement; the restarted learner's log says how many experiences it restored.
@@ -15,8 +18,9 @@
    flood with distinct sources (node RSS, unreported gaps), flipped bits in a bag's chunks, and
    SIGSTOP of every node in turn.
 
-Prints a table; the last line is one JSON object with ``bad_inputs_tried``,
-``bad_inputs_answered``, ``node_deaths``, ``faults_injected``, ``faults_survived``,
+Prints a table; the last line is one JSON object with ``bad_inputs_tried`` and
+``bad_inputs_malformed`` (both: malformed requests only), ``bad_inputs_answered``,
+``valid_requests``, ``odd_requests`` (and ``*_right``, ``plans_checked``), ``node_deaths``, ``faults_injected``, ``faults_survived``,
 ``experiences_acknowledged``, ``experiences_restored``, ``messages_published``,
 ``messages_recorded``, ``false_experiences_learned``, ``max_node_rss_mb``, ``gaps_unreported``,
 ``corrupt_chunks_detected`` (of ``corrupt_chunks_injected``) and ``hung_nodes_restarted`` (of
@@ -122,26 +126,35 @@ def bad_inputs(domain: int, fuzz: int) -> dict:
     cases = [json.loads(line) for line in out.stdout.splitlines() if line.startswith('{')]
     bad = [c for c in cases if c['case'] != 'plan/still_answers']
     interface_ok = sum(1 for c in bad if not c['success'] and c['message'])
-    fuzzed = subprocess.run(
+    fuzzed = subprocess.run(  # until ``fuzz`` malformed ones went out, valid and odd between
         [sys.executable, str(REPO / 'test' / 'reliability' / 'fuzz_client.py'), str(domain),
-         '--requests', str(fuzz), '--warmup', '0'],
+         '--malformed', str(fuzz), '--warmup', '0'],
         capture_output=True, text=True, env=env, timeout=3600)
     done = next((json.loads(line) for line in fuzzed.stdout.splitlines()
                  if '"event": "done"' in line), None)
     if done is None:
         raise SystemExit(f'reliability: the fuzz client failed:\n{fuzzed.stdout[-2000:]}'
                          f'{fuzzed.stderr[-2000:]}')
+    if out.returncode != 0:
+        raise SystemExit(f'reliability: bad_client.py exited with {out.returncode}:\n'
+                         f'{out.stderr[-2000:]}')
+    by = done['by_expect']  # fail: malformed; ok: valid; any: legal but odd
     return {'interface_tried': len(bad), 'interface_answered': interface_ok,
             'fuzz_sent': done['sent'], 'fuzz_answered': done['answered'] - done['wrong'],
             'fuzz_lost': done['lost'], 'fuzz_wrong': done['wrong'],
-            'fuzz_rate': done.get('rate')}
+            'fuzz_rate': done.get('rate'), 'plans_checked': done['plans_checked'],
+            'malformed': len(bad) + by['fail']['sent'],
+            'malformed_answered': interface_ok + by['fail']['answered'] - by['fail']['wrong'],
+            'valid': by['ok']['sent'], 'valid_right': by['ok']['answered'] - by['ok']['wrong'],
+            'odd': by['any']['sent'], 'odd_right': by['any']['answered'] - by['any']['wrong'],
+            'fuzz_exit': fuzzed.returncode}
 
 
 def faults(up: Up, domain: int) -> dict:
     """SIGKILL each node in turn; acknowledged vs restored experiences around the learner's."""
     from ginko_commander import GinkoCommander
 
-    survived, acknowledged, restored, lines = 0, 0, 0, []
+    survived, acknowledged, restored, served, lines = 0, 0, 0, 0, []
     with GinkoCommander(domain_id=domain, timeout=30.0) as c:
         for name in NODES:
             if name == 'ginko_learner':
@@ -169,13 +182,19 @@ def faults(up: Up, domain: int) -> dict:
                     [8.0, 8.0], [9.5, 9.5], [1.0, 1.0]).message,
             }.get(name, lambda: up.session()['nodes'][name]['restarts'] >= 1)
             ok = back and _wait(answers, 60)
+            if name == 'ginko_learner' and ok:  # the memory it serves, not its own word
+                served = c.get_model().model.experiences
             survived += ok
             lines.append(f'{name}: {"restarted and answering" if ok else "NOT back"}')
             time.sleep(2.0)  # readers and writers of the restarted node match again
     log = (up.out / 'logs' / 'ginko_learner.log').read_text()
     found = re.findall(r'restored (\d+) experiences', log)
     restored = int(found[-1]) if found else 0
+    from ginko_learner.journal import read_journal
+    journalled = sum(1 for e in read_journal(up.out / 'memory' / 'experiences.jsonl')
+                     if not isinstance(e, dict))
     return {'faults_injected': len(NODES), 'faults_survived': survived,
+            'experiences_served': served, 'experiences_journalled': journalled,
             'experiences_acknowledged': acknowledged, 'experiences_restored': restored,
             'lines': lines}
 
@@ -202,22 +221,30 @@ def main(argv: list[str] | None = None) -> int:
         (work / 'stream').mkdir()
         stream = recorder.live(args.seconds, args.rate, args.domain + 1, work / 'stream', None)
 
-    tried = bad['interface_tried'] + bad['fuzz_sent']
-    answered = bad['interface_answered'] + bad['fuzz_answered']
     figures = {
-        'bad_inputs_tried': tried, 'bad_inputs_answered': answered, 'node_deaths': deaths,
+        'bad_inputs_tried': bad['malformed'], 'bad_inputs_malformed': bad['malformed'],
+        'bad_inputs_answered': bad['malformed_answered'],
+        'valid_requests': bad['valid'], 'valid_requests_right': bad['valid_right'],
+        'odd_requests': bad['odd'], 'odd_requests_right': bad['odd_right'],
+        'plans_checked': bad['plans_checked'], 'node_deaths': deaths,
         'faults_injected': fault['faults_injected'], 'faults_survived': fault['faults_survived'],
         'experiences_acknowledged': fault['experiences_acknowledged'],
         'experiences_restored': fault['experiences_restored'],
+        'experiences_served_after_restart': fault['experiences_served'],
+        'experiences_journalled': fault['experiences_journalled'],
         'messages_published': stream['published'], 'messages_recorded': stream['recorded'],
         'fuzz_requests_per_s': bad['fuzz_rate'], 'up_exit_code': rc,
         **{k: v for k, v in hostile.items() if not isinstance(v, dict)}}
     rows = [
         ('bad requests on every service and the action', bad['interface_tried'],
          bad['interface_answered'], 'answered success: false with a message'),
-        ('random /ginko/plan requests (malformed and valid)', bad['fuzz_sent'],
-         bad['fuzz_answered'], f'{bad["fuzz_lost"]} lost, {bad["fuzz_wrong"]} wrong, '
-                               f'{bad["fuzz_rate"]} requests/s'),
+        ('malformed requests (every interface, then /ginko/plan)', bad['malformed'],
+         bad['malformed_answered'], 'answered success: false with a message'),
+        ('valid /ginko/plan requests', bad['valid'], bad['valid_right'],
+         'answered; every plan an OQB chain from the start into the goal on the model'),
+        ('odd /ginko/plan requests (legal, e.g. a start outside the room)', bad['odd'],
+         bad['odd_right'], f'{bad["fuzz_lost"]} lost, {bad["fuzz_wrong"]} wrong of all '
+                           f'{bad["fuzz_sent"]}, {bad["fuzz_rate"]} requests/s'),
         ('node deaths caused by bad input', '', deaths, 'restarts after the bad inputs'),
         ('SIGKILL of each node in turn', fault['faults_injected'], fault['faults_survived'],
          'restarted by up and answering'),
@@ -241,8 +268,12 @@ def main(argv: list[str] | None = None) -> int:
     for line in fault['lines']:
         print(f'  {line}')
     print(f'scripts/ginko up exited with {rc}')
+    helpers = {'scripts/ginko up': rc, 'fuzz_client.py': bad['fuzz_exit']}
+    failed = {k: v for k, v in helpers.items() if v != 0}
+    for what, code in failed.items():
+        print(f'FAILED: {what} exited with {code}')
     print(json.dumps(figures))
-    return 0
+    return 1 if failed else 0
 
 
 if __name__ == '__main__':

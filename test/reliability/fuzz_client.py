@@ -7,7 +7,9 @@ Each request has an expectation: ``fail`` (malformed: success false and a messag
 and a message when it fails). After the first W requests are answered it prints
 ``{"event": "warmup", ...}`` and waits for a line on stdin (the test reads the planner's memory
 meanwhile); at the end it prints ``{"event": "done", ...}`` with every lost or wrong answer.
-A request not answered within --timeout seconds is lost: it is never sent again. Every
+The done event counts each expectation apart (``by_expect``: sent, answered, lost, wrong per
+``fail``, ``ok``, ``any``). --malformed M sends until M malformed requests went out (instead of
+--requests). A request not answered within --timeout seconds is lost: it is never sent again. Every
 successful answer's plan is checked against the model (/ginko/get_model, fetched once: the
 graph is idle): a chain of OQBs from the start into the goal (``plan_problem``).
 
@@ -300,6 +302,8 @@ def main() -> int:
     parser = argparse.ArgumentParser()
     parser.add_argument('domain', type=int)
     parser.add_argument('--requests', type=int, default=10_000)
+    parser.add_argument('--malformed', type=int, default=0,
+                        help='send until this many malformed requests went out (0: --requests)')
     parser.add_argument('--warmup', type=int, default=1_000)
     parser.add_argument('--in-flight', type=int, default=8)
     parser.add_argument('--seed', type=int, default=0)
@@ -342,6 +346,8 @@ def main() -> int:
         lost: list[dict] = []
         wrong: list[dict] = []
         counts = {'sent': 0, 'answered': 0, 'lost': 0, 'wrong': 0, 'plans_checked': 0}
+        by_expect = {e: {'sent': 0, 'answered': 0, 'lost': 0, 'wrong': 0}
+                     for e in ('fail', 'ok', 'any')}
         latencies: list[float] = []
         started = time.monotonic()
         warmup_done = args.warmup <= 0
@@ -354,15 +360,18 @@ def main() -> int:
                     response = future.result()
                     if response is None:  # the middleware gave up on it
                         counts['lost'] += 1
+                        by_expect[expect]['lost'] += 1
                         lost.append({'index': index, 'kind': kind, 'request': describe(fields),
                                      'why': 'future done without a result'})
                         continue
                     counts['answered'] += 1
+                    by_expect[expect]['answered'] += 1
                     latencies.append(now - sent_at)
                     problem = judge(expect, fields, response, model)
                     counts['plans_checked'] += bool(response.success)
                     if problem:
                         counts['wrong'] += 1
+                        by_expect[expect]['wrong'] += 1
                         if len(wrong) < 40:
                             wrong.append({'index': index, 'kind': kind, 'problem': problem,
                                           'request': describe(fields),
@@ -372,15 +381,22 @@ def main() -> int:
                     del pending[index]
                     client.remove_pending_request(future)
                     counts['lost'] += 1
+                    by_expect[expect]['lost'] += 1
                     lost.append({'index': index, 'kind': kind, 'request': describe(fields),
                                  'why': f'no answer in {args.timeout:.0f} s'})
 
-        while counts['sent'] < args.requests or pending:
-            while counts['sent'] < args.requests and len(pending) < args.in_flight:
+        def more() -> bool:
+            if args.malformed:
+                return by_expect['fail']['sent'] < args.malformed
+            return counts['sent'] < args.requests
+
+        while more() or pending:
+            while more() and len(pending) < args.in_flight:
                 if not warmup_done and counts['sent'] >= args.warmup:
                     break
                 kind, expect, fields = fuzzer.next()
                 kinds[kind] = kinds.get(kind, 0) + 1
+                by_expect[expect]['sent'] += 1
                 future = client.call_async(Plan.Request(**fields))
                 pending[counts['sent']] = (kind, expect, fields, time.monotonic(), future)
                 counts['sent'] += 1
@@ -398,7 +414,7 @@ def main() -> int:
             'rate': round(counts['answered'] / elapsed, 1) if elapsed else None,
             'latency_median': round(latencies[len(latencies) // 2], 4) if latencies else None,
             'latency_max': round(latencies[-1], 4) if latencies else None,
-            'kinds': dict(sorted(kinds.items())), 'lost_requests': lost[:40],
+            'kinds': dict(sorted(kinds.items())), 'by_expect': by_expect, 'lost_requests': lost[:40],
             'wrong_answers': wrong}), flush=True)
         return 0
     finally:
