@@ -191,6 +191,26 @@ def test_continuing_after_a_kill_repairs_and_goes_on_in_the_next_split_file(
     assert not repair_bag(folder).metadata_written
 
 
+@pytest.mark.parametrize('left', [b'', b'\x89MC'])
+def test_continuing_drops_a_split_file_a_recorder_was_killed_while_opening(
+        killed: tuple[Path, int, int], left: bytes) -> None:
+    """A recorder killed before it wrote its file's magic left it empty (or a part of it):
+    nothing was recorded there, and the next recorder goes on in its place (bench/chaos.py
+    found every later recorder refusing the bag: 'run_1.mcap is empty')."""
+    from ginko_bag.repair import continue_bag
+
+    folder, _, _ = killed
+    saved, _ = _count_messages_with_stream_reader(folder / 'run_0.mcap')
+    (folder / 'run_1.mcap').write_bytes(left)
+    with continue_bag(folder) as writer:
+        assert writer.file_path.name == 'run_1.mcap'
+        writer.add_topic('/a', 'std_msgs/msg/String')
+        writer.write('/a', b'\0\1\0\0\2\0\0\0x\0\0\0', 10_000)
+    metadata = read_metadata(folder)
+    assert metadata.relative_file_paths == ('run_0.mcap', 'run_1.mcap')
+    assert [f.message_count for f in metadata.files] == [saved, 1]
+
+
 def test_appending_to_a_killed_bag_unrepaired_is_refused_and_changes_nothing(
         killed: tuple[Path, int, int]) -> None:
     """The writer does not repair (``continue_bag`` does): it refuses a truncated file."""
