@@ -20,9 +20,11 @@
 
 Prints a table; the last line is one JSON object with ``bad_inputs_tried`` and
 ``bad_inputs_malformed`` (both: malformed requests only), ``bad_inputs_answered``,
-``valid_requests``, ``odd_requests`` (and ``*_right``, ``plans_checked``), ``node_deaths``, ``faults_injected``, ``faults_survived``,
-``experiences_acknowledged``, ``experiences_restored``, ``messages_published``,
-``messages_recorded``, ``false_experiences_learned``, ``max_node_rss_mb``, ``gaps_unreported``,
+``valid_requests``, ``odd_requests`` (and ``*_right``, ``plans_checked``), ``node_deaths``,
+``faults_injected``, ``faults_survived``, ``experiences_acknowledged``, ``experiences_restored``
+(the learner's log), ``experiences_served_after_restart`` (``/ginko/get_model``),
+``experiences_journalled``, ``messages_published``, ``messages_recorded``,
+``false_experiences_learned``, ``max_node_rss_mb``, ``gaps_unreported``,
 ``corrupt_chunks_detected`` (of ``corrupt_chunks_injected``) and ``hung_nodes_restarted`` (of
 ``hung_nodes_injected``).
 

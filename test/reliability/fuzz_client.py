@@ -8,10 +8,11 @@ and a message when it fails). After the first W requests are answered it prints
 ``{"event": "warmup", ...}`` and waits for a line on stdin (the test reads the planner's memory
 meanwhile); at the end it prints ``{"event": "done", ...}`` with every lost or wrong answer.
 The done event counts each expectation apart (``by_expect``: sent, answered, lost, wrong per
-``fail``, ``ok``, ``any``). --malformed M sends until M malformed requests went out (instead of
---requests). A request not answered within --timeout seconds is lost: it is never sent again. Every
-successful answer's plan is checked against the model (/ginko/get_model, fetched once: the
-graph is idle): a chain of OQBs from the start into the goal (``plan_problem``).
+``fail``, ``ok``, ``any``); --malformed M sends until M malformed requests went out (instead
+of --requests). A request not answered within --timeout seconds is lost: it is never sent
+again. Every successful answer's plan is checked against the model (/ginko/get_model,
+fetched once: the graph is idle): a chain of OQBs from the start into the goal
+(``plan_problem``).
 
 --goals G draws valid goals from a pool of G (starts stay random): the planner caches what it
 derived from each goal (ginko_planner.oqb: 64 goal trees, up to 200,000 swept OQBs per planning
@@ -414,7 +415,8 @@ def main() -> int:
             'rate': round(counts['answered'] / elapsed, 1) if elapsed else None,
             'latency_median': round(latencies[len(latencies) // 2], 4) if latencies else None,
             'latency_max': round(latencies[-1], 4) if latencies else None,
-            'kinds': dict(sorted(kinds.items())), 'by_expect': by_expect, 'lost_requests': lost[:40],
+            'kinds': dict(sorted(kinds.items())), 'by_expect': by_expect,
+            'lost_requests': lost[:40],
             'wrong_answers': wrong}), flush=True)
         return 0
     finally:
