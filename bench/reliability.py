@@ -9,7 +9,8 @@
    one answered, every plan checked against the model (an OQB chain from the start into the
    goal: ``fuzz_client.plan_problem``).
 2. Faults: every node is killed with SIGKILL in turn; survived = ``up`` restarted it and its
-   service answered again. Before the learner is killed the bench executes steps and waits for
+   service answered again (the recorder: steps executed after its restart are in the bag a
+   reader opens). Before the learner is killed the bench executes steps and waits for
    their acknowledgement; the restarted learner's log says how many experiences it restored.
 3. Node deaths: restarts that bad inputs caused (the fault phase's own kills not counted).
 4. Recording: ``bench/recorder.py``'s live stream (``--rate`` Hz for ``--seconds`` s) into a
@@ -152,6 +153,19 @@ def bad_inputs(domain: int, fuzz: int) -> dict:
             'fuzz_exit': fuzzed.returncode}
 
 
+def _recorder_records(c, bag: Path) -> bool:
+    """Whether the (restarted) recorder records: steps executed now are, once their chunk is
+    written (max_chunk_age 2 s), in the bag as the lab reads it."""
+    from ginko_lab.bag_columns import open_bag
+    from ginko_lab.runs import bag_entries
+    c.execute('move_up', 5)
+    world = c.get_world().configuration
+    time.sleep(3.0)
+    steps = {(e.episode, e.step) for e in bag_entries(open_bag(bag, salvage=True))
+             if not isinstance(e, dict)}
+    return (world.episode, world.step) in steps
+
+
 def faults(up: Up, domain: int) -> dict:
     """SIGKILL each node in turn; acknowledged vs restored experiences around the learner's."""
     from ginko_commander import GinkoCommander
@@ -182,6 +196,7 @@ def faults(up: Up, domain: int) -> dict:
                 'ginko_learner': lambda: c.get_model().success,
                 'ginko_planner': lambda: 'no model' not in c.plan(
                     [8.0, 8.0], [9.5, 9.5], [1.0, 1.0]).message,
+                'ginko_recorder': lambda: _recorder_records(c, up.out / 'bag'),
             }.get(name, lambda: up.session()['nodes'][name]['restarts'] >= 1)
             ok = back and _wait(answers, 60)
             if name == 'ginko_learner' and ok:  # the memory it serves, not its own word
