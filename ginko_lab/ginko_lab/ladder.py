@@ -45,7 +45,7 @@ RUNGS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     'clearance': ({}, {'clearance': True}),
     'probes': ({}, {'probe_share': 0.5, 'novelty': 1.0, 'follow_obstacles': True,
                     'max_hold': 15}),
-    'all': ({'significance': 'bonferroni', 'split_ranking': 'null_error'},
+    'all': ({'significance': 'bonferroni', 'split_ranking': 'null_error', 'dead_band': -1.0},
             {'oqb': 'sweep', 'optimistic': True, 'probe_share': 0.5, 'novelty': 1.0,
              'follow_obstacles': True, 'max_hold': 15}),
     'hybrid': ({}, {}),

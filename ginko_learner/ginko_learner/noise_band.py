@@ -80,6 +80,8 @@ def _fit(d: np.ndarray) -> tuple[float, float]:
         return 0.0, float(np.mean(a == 0.0))
     for _ in range(_ITERATIONS):
         core = a[a < _CUT * sigma]
+        if core.size == 0:  # nothing left under the cut: keep the estimate
+            break
         new = math.sqrt(float(core @ core) / core.size / _CUT_VARIANCE)
         if new == 0.0 or abs(new - sigma) <= _TOLERANCE * sigma:
             sigma = new

@@ -54,9 +54,10 @@ def test_unseen_starts_plan_with_a_note_and_unseen_goals_get_the_smaller_budget(
         goal_lower=[8.0, 8.0], goal_upper=[9.5, 9.5], start=[5.0, 5.0])), 20.0, 'a plan')
     assert unseen.success, unseen.message
     assert unseen.steps
-    assert unseen.message.endswith(
-        f'; the start lies outside the sensor extremes seen so far (x 5 > {upper[0]:g}, '
-        f'y 5 > {upper[1]:g}): the region bounds there are extrapolated'), unseen.message
+    note = (f'; the start lies outside the sensor extremes seen so far (x 5 > {upper[0]:g}, '
+            f'y 5 > {upper[1]:g}): the region bounds there are extrapolated')
+    assert unseen.message.count(note) == 1, unseen.message
+    assert unseen.message.endswith(note) or '; search: ' in unseen.message.split(note)[1]
 
     navigate = ActionClient(graph.node, NavigateToRegion, '/ginko/navigate')
     assert navigate.wait_for_server(timeout_sec=10.0)

@@ -191,8 +191,8 @@ def test_online_status_is_the_last_recorded_learner_status(typestore):
         stamp=typestore.types['builtin_interfaces/msg/Time'](sec=1, nanosec=2), frame_id='')
     raws = [bytes(typestore.serialize_cdr(status(
         header=header, experiences=n, last_step=n, last_episode=0, misclassifications=n // 10,
-        repartitions=n // 20, regions=4 + n // 50, model_version=n),
-        'ginko_msgs/msg/LearnerStatus')) for n in (10, 99)]
+        repartitions=n // 20, regions=4 + n // 50, model_version=n, refused=0, duplicates=0,
+        steps_unseen=0), 'ginko_msgs/msg/LearnerStatus')) for n in (10, 99)]
     stream = recording.stream + [(STATUS_TOPIC, raws[1], 3 * 10**18),
                                  (STATUS_TOPIC, raws[0], 2 * 10**18)]
     online = relearn_from_messages(stream).online

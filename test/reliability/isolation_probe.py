@@ -102,7 +102,9 @@ def main() -> int:
         out['a_sees'] = a.graph()
         out['b_sees'] = b.graph()
 
-        # Drive B's simulator on B; A's stream must stay silent.
+        # Drive B's simulator on B; A's stream must stay silent. A's idle simulator republishes
+        # its last configuration (same episode and step) once a second: not a step, not B's.
+        idle = {(c[0], c[1]) for c in a.configurations}
         a.configurations.clear()
         response = b.call_execute('move_right', args.steps)
         out['b_execute'] = None if response is None else {
@@ -117,8 +119,10 @@ def main() -> int:
         b.spin(1.0)
         a.spin(3.0)
         out['b_configurations_on_b'] = len(b.configurations)
-        out['configurations_on_a_while_b_moved'] = a.configurations[:5]
-        out['count_on_a_while_b_moved'] = len(a.configurations)
+        steps_on_a = [c for c in a.configurations if (c[0], c[1]) not in idle]
+        out['configurations_on_a_while_b_moved'] = steps_on_a[:5]
+        out['count_on_a_while_b_moved'] = len(steps_on_a)
+        out['idle_republishes_on_a'] = len(a.configurations) - len(steps_on_a)
 
         # Control: A's own simulator is heard on A.
         response = a.call_execute('move_up', 1)

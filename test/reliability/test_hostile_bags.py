@@ -13,16 +13,17 @@ import pytest
 
 from ginko_bag.errors import CorruptChunkError
 from ginko_bag.reader import BagReader
+from helpers import cli, streams
 
 
 def _write(kit, tmp_path: Path, events, name: str = 'bag', chunk_size: int = 8 * 1024) -> Path:
-    recording = kit.relearn.record(events)
-    return kit.relearn.write_bag(tmp_path / name, kit.store, recording.stream,
+    recording = streams.record(events)
+    return streams.write_bag(tmp_path / name, kit.store, recording.stream,
                                  chunk_size=chunk_size)
 
 
 def _relearn(kit, bag: Path, tmp_path: Path, *extra: str):
-    return kit.relearn.ginko('relearn', str(bag), '--out', str(tmp_path / 'out'),
+    return cli.ginko('relearn', str(bag), '--out', str(tmp_path / 'out'),
                              '--no-pictures', *extra)
 
 
@@ -46,7 +47,7 @@ def _with_values(events, changes: dict[int, float]):
 
 def test_relearn_of_a_bag_with_extreme_values_refuses_them_and_writes_no_inf(bag_kit,
                                                                            tmp_path):
-    events = _with_values(bag_kit.relearn.wander_events(300, 3),
+    events = _with_values(streams.wander_events(300, 3),
                           {50: 1e308, 51: -1e308, 120: math.inf})
     bag = _write(bag_kit, tmp_path, events)
     done = _relearn(bag_kit, bag, tmp_path)
@@ -62,7 +63,7 @@ def test_relearn_of_a_bag_with_extreme_values_refuses_them_and_writes_no_inf(bag
 
 
 def test_relearn_counts_duplicates_and_names_the_gaps(bag_kit, tmp_path):
-    events = bag_kit.relearn.wander_events(300, 4)
+    events = streams.wander_events(300, 4)
     steps = [(k, p) for k, p in events]
     # steps 100..104 never recorded (both topics), and steps 200-201 recorded twice
     missing = [(k, p) for k, p in steps if not 100 <= p.step <= 104]
@@ -96,7 +97,7 @@ def _flip_bit_in_chunk(bag: Path, chunk: int) -> int:
 
 def test_a_flipped_bit_is_one_error_line_naming_the_chunk_or_skipped_under_salvage(
         bag_kit, tmp_path):
-    bag = _write(bag_kit, tmp_path, bag_kit.relearn.wander_events(600, 5), chunk_size=4096)
+    bag = _write(bag_kit, tmp_path, streams.wander_events(600, 5), chunk_size=4096)
     offset = _flip_bit_in_chunk(bag, 2)
     done = _relearn(bag_kit, bag, tmp_path)
     assert done.returncode == 2, done.stdout + done.stderr
@@ -110,7 +111,7 @@ def test_a_flipped_bit_is_one_error_line_naming_the_chunk_or_skipped_under_salva
 
 
 def test_the_reader_detects_every_flipped_chunk(bag_kit, tmp_path):
-    bag = _write(bag_kit, tmp_path, bag_kit.relearn.wander_events(600, 6), chunk_size=4096)
+    bag = _write(bag_kit, tmp_path, streams.wander_events(600, 6), chunk_size=4096)
     total = sum(1 for _ in BagReader(bag).messages())
     offsets = {_flip_bit_in_chunk(bag, chunk) for chunk in (1, 3, 5)}
     with pytest.raises(CorruptChunkError) as err:
@@ -124,23 +125,23 @@ def test_the_reader_detects_every_flipped_chunk(bag_kit, tmp_path):
 
 
 def test_bag_check_names_the_chunk_and_salvage_counts_it(bag_kit, tmp_path):
-    bag = _write(bag_kit, tmp_path, bag_kit.relearn.wander_events(300, 8), chunk_size=4096)
-    good = bag_kit.relearn.ginko('bag', 'check', str(bag))
+    bag = _write(bag_kit, tmp_path, streams.wander_events(300, 8), chunk_size=4096)
+    good = cli.ginko('bag', 'check', str(bag))
     assert good.returncode == 0 and '0 corrupt chunks' in good.stdout, good.stderr
     offset = _flip_bit_in_chunk(bag, 1)
-    bad = bag_kit.relearn.ginko('bag', 'check', str(bag))
+    bad = cli.ginko('bag', 'check', str(bag))
     assert bad.returncode == 2
     assert len(bad.stderr.strip().splitlines()) == 1 and f'byte {offset}' in bad.stderr
-    salvaged = bag_kit.relearn.ginko('bag', 'check', str(bag), '--salvage')
+    salvaged = cli.ginko('bag', 'check', str(bag), '--salvage')
     assert salvaged.returncode == 0 and '1 corrupt chunks skipped' in salvaged.stdout
 
 
 def test_report_says_a_bag_has_gaps_and_corrupt_chunks(bag_kit, tmp_path):
-    events = [(k, p) for k, p in bag_kit.relearn.wander_events(400, 9)
+    events = [(k, p) for k, p in streams.wander_events(400, 9)
               if not 200 <= p.step <= 202]
     bag = _write(bag_kit, tmp_path, events, name='run/bag', chunk_size=4096)
     _flip_bit_in_chunk(bag, 1)
-    done = bag_kit.relearn.ginko('report', str(tmp_path / 'run'), '--out',
+    done = cli.ginko('report', str(tmp_path / 'run'), '--out',
                                  str(tmp_path / 'report'), '--no-plans')
     text = done.stdout + done.stderr
     assert done.returncode == 0, text

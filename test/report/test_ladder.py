@@ -58,7 +58,7 @@ def test_the_hybrid_refits_completely_every_interval():
     from types import SimpleNamespace as Step
 
     from ginko_learner.memory import RegionMemory
-    memory = RegionMemory(('x',), {'right': (1,)})
+    memory = RegionMemory(('x',), {'right': (1,)}, dead_band=1e-6)  # the paper profile's band
     entries = [Step(before=(float(k % 50),), action='right', after=(float(k % 50) + 1.0,))
                for k in range(HYBRID_INTERVAL * 2)]
     observations, counts = _hybrid_learn(memory, entries)

@@ -21,11 +21,17 @@ def cli(monkeypatch, tmp_path):
     def run_one(args, out, seed):
         return 1 if seed in state['failing'] else 0
 
+    def run_seeds(args, out):  # the sweep of seeds (ginko_lab.sweep), each seed's outcome
+        seeds = range(args.seed, args.seed + args.seeds)
+        return ([out / f'seed{s}' for s in seeds],
+                sum(1 for s in seeds if s in state['failing']))
+
     def write_report(runs, out, **kwargs):
         state['reports'].append((list(runs), out))
         return out / 'report.md'
 
     monkeypatch.setattr(run_cmd, 'run_one', run_one)
+    monkeypatch.setattr(run_cmd, 'run_seeds', run_seeds)
     monkeypatch.setattr(report_cmd, 'write_report', write_report)
     monkeypatch.setattr(graph, 'run_folder', lambda out: tmp_path)
 

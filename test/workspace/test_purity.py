@@ -28,6 +28,7 @@ ROS_MODULES = {
     'ginko_bag.recorder_node': 'the recorder node',
     'ginko_commander': 're-exports GinkoCommander and GinkoSession',
     'ginko_commander.errors': 'importing it runs the package\'s __init__ (GinkoCommander)',
+    'ginko_commander.liveness': 'importing it runs the package\'s __init__ (GinkoCommander)',
     'ginko_commander.commander': 'an rclpy client of the graph',
     'ginko_commander.experiment': 'drives the graph through GinkoSession',
     'ginko_commander.player': 'publishes recorded experiences over ROS',
