@@ -3,6 +3,7 @@ whether the planner survived a load."""
 from __future__ import annotations
 
 import os
+import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -49,3 +50,12 @@ def planner_survived(up: Any, pid: int) -> None:
     log = (up.out / 'logs' / 'ginko_planner.log').read_text(errors='replace')
     assert 'Traceback' not in log and 'failed to send response' not in log, log[-3000:]
     assert up.stop() == 0
+
+
+def start_learner(ros_env: dict[str, str], python: str, log: Path) -> subprocess.Popen[bytes]:
+    """A learner node whose streams the test publishes itself (as node ``ginko_test_graph``)."""
+    with log.open('w') as out:
+        return subprocess.Popen([python, '-m', 'ginko_learner.learner_node', '--ros-args',
+                                 '-p', 'publish_period:=0.05',
+                                 '-p', 'executors:=[ginko_test_graph]'],  # the test's node
+                                env=ros_env, stdout=out, stderr=subprocess.STDOUT)

@@ -1,17 +1,16 @@
 """learner_node takes its two streams raw and decodes them: garbage is logged and dropped."""
 from __future__ import annotations
 
-import subprocess
-
 from ginko_msgs.msg import Configuration, ExecutedAction, LearnerStatus
 
 from ginko_ros.qos import LEARNER_STREAM as STREAM_QOS
+from helpers.processes import start_learner
 
 
 def test_undecodable_stream_messages_are_logged_and_the_rest_is_learned(ros_env, python,
                                                                          tmp_path, graph):
     log = tmp_path / 'learner.log'
-    learner = _start_learner(ros_env, python, log)
+    learner = start_learner(ros_env, python, log)
     statuses, configs, executed = _learner_topics(graph)
     try:
         assert graph.spin_until(lambda: configs.get_subscription_count() > 0
@@ -39,14 +38,6 @@ def test_undecodable_stream_messages_are_logged_and_the_rest_is_learned(ros_env,
     assert 'Traceback' not in text
 
 
-def _start_learner(ros_env, python, log) -> subprocess.Popen:
-    with log.open('w') as out:
-        return subprocess.Popen([python, '-m', 'ginko_learner.learner_node', '--ros-args',
-                                 '-p', 'publish_period:=0.05',
-                                 '-p', 'executors:=[ginko_test_graph]'],  # the test's node
-                                env=ros_env, stdout=out, stderr=subprocess.STDOUT)
-
-
 def _learner_topics(graph):
     """The learner's status as it comes, and publishers of its two streams."""
     statuses: list[LearnerStatus] = []
@@ -70,7 +61,7 @@ def test_a_lost_seeding_answer_is_asked_again(ros_env, python, tmp_path, graph):
     asked = graph.lossy_service(GetWorld, '/ginko/sim/get_world', world)
     statuses, configs, executed = _learner_topics(graph)
     log = tmp_path / 'learner.log'
-    learner = _start_learner(ros_env, python, log)
+    learner = start_learner(ros_env, python, log)
     try:
         assert graph.spin_until(lambda: len(asked) >= 2, 20.0), asked
         assert asked[1][0] - asked[0][0] >= 1.0  # asked again after waiting, not at once

@@ -5,20 +5,11 @@ simulator does), and a second node on the domain is the hostile peer.
 """
 from __future__ import annotations
 
-import subprocess
-
 import rclpy
 from ginko_msgs.msg import Configuration, ExecutedAction, LearnerStatus
 
 from ginko_ros.qos import LEARNER_STREAM as STREAM_QOS
-
-
-def _start_learner(ros_env, python, log) -> subprocess.Popen:
-    with log.open('w') as out:
-        return subprocess.Popen([python, '-m', 'ginko_learner.learner_node', '--ros-args',
-                                 '-p', 'publish_period:=0.05',
-                                 '-p', 'executors:=[ginko_test_graph]'],  # the test's node
-                                env=ros_env, stdout=out, stderr=subprocess.STDOUT)
+from helpers.processes import start_learner
 
 
 class _Executor:
@@ -41,7 +32,7 @@ class _Executor:
 def test_duplicates_extreme_values_and_a_second_publisher_are_refused_and_counted(
         ros_env, python, tmp_path, graph):
     log = tmp_path / 'learner.log'
-    learner = _start_learner(ros_env, python, log)
+    learner = start_learner(ros_env, python, log)
     statuses: list[LearnerStatus] = []
     graph.node.create_subscription(LearnerStatus, '/ginko/learner/status', statuses.append, 10)
     real = _Executor(graph.node)
