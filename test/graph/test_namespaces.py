@@ -27,9 +27,10 @@ def test_two_namespaced_graphs_share_a_domain_and_each_learns_only_its_own_steps
     assert any('ros2 service call /a/ginko/plan' in line for line in ups['a'].lines)
     assert ups['b'].session()['namespace'] == '/b'
 
-    names = set(graph.node.get_node_names_and_namespaces())
-    for ns in ('/a', '/b'):
-        assert {(n, ns) for n in NODES} <= names, names
+    def names() -> set:
+        return set(graph.node.get_node_names_and_namespaces())
+    expected = {(n, ns) for n in NODES for ns in ('/a', '/b')}
+    graph.spin_until(lambda: expected <= names(), 30.0, 'every node of both graphs discovered')
     assert not [t for t, _ in graph.node.get_topic_names_and_types()
                 if t.startswith('/ginko/')]  # nothing left in the root namespace
 
@@ -42,6 +43,10 @@ def test_two_namespaced_graphs_share_a_domain_and_each_learns_only_its_own_steps
                                        lambda m, ns=ns: status.__setitem__(ns, m), qos.STATUS)
     graph.spin_until(lambda: all(p.get_subscription_count() for p in pubs.values()), 10.0,
                      'both simulators')
+    # Each learner takes the stream only once it follows its simulator (and has said so).
+    graph.spin_until(lambda: len(status) == 2 and all(
+        graph.node.count_subscribers(f'/{ns}/ginko/configuration') >= 3 for ns in ups), 30.0,
+        'both learners following their simulators')
     for k in range(1, 6):
         for ns, steps in (('a', 3), ('b', 5)):
             if k <= steps:
@@ -49,7 +54,7 @@ def test_two_namespaced_graphs_share_a_domain_and_each_learns_only_its_own_steps
                 command.header.stamp = graph.node.get_clock().now().to_msg()
                 pubs[ns].publish(command)
     graph.spin_until(lambda: status.get('a') and status['a'].experiences >= 3 and
-                     status.get('b') and status['b'].experiences >= 5, 30.0, 'both learners')
+                     status.get('b') and status['b'].experiences >= 5, 60.0, 'both learners')
     graph.spin_until(lambda: False, 1.0)  # nothing more arrives
     assert (status['a'].experiences, status['b'].experiences) == (3, 5)
 
