@@ -45,7 +45,10 @@ def test_ginko_learns_plans_and_navigates_a_robot_through_its_robot_file(
     out = subprocess.run(
         [str(REPO / 'scripts' / 'ginko'), 'run', '--domain', str(ros_domain), '--out', str(run),
          '--robot', str(ROBOT), '--steps', '150', '--goal', *map(str, BEHIND_A[0] + BEHIND_A[1]),
-         '--cpu-affinity', 'off'], env=ros_env, capture_output=True, text=True, timeout=1200)
+         '--cpu-affinity', 'off',
+         # the goal lies beyond what a 150-step wander sees: give it the seen goals' budget
+         '--set', 'ginko_planner.max_steps_unseen=4000'],
+        env=ros_env, capture_output=True, text=True, timeout=1200)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     session = json.loads((run / 'session.json').read_text())
     assert 'ginko_sim' not in session['nodes'] and 'ginko_adapter' in session['nodes']
